@@ -1,0 +1,61 @@
+"""The ``semsynth`` console script: a thin argparse layer over the Python API.
+
+Every subcommand lives in ``semsynth.commands.<name>``; this module only builds the
+parser and turns :class:`~semsynth.errors.InputError` (and unreadable files) into one
+line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from . import __version__
+from .errors import InputError
+
+# Subcommand modules under semsynth.commands, in --help order.
+COMMANDS: tuple[str, ...] = (
+    "demo",
+    "synthesize",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="semsynth",
+        description="Depth frames to tactile pin scenes, and a simulator to measure how they read by touch.",
+    )
+    parser.add_argument("--version", action="version", version=f"semsynth {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMANDS:
+        importlib.import_module(f"semsynth.commands.{name}").register(sub)
+    return parser
+
+
+def emit_json(obj: Any) -> None:
+    """Print machine-readable results (the ``--json`` flag of every subcommand)."""
+    from .fileio import _json_default
+
+    sys.stdout.write(json.dumps(obj, indent=2, default=_json_default) + "\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"semsynth {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"semsynth {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
