@@ -1,0 +1,411 @@
+"""Ground detection: DCGD (the paper's depth cuts) and a RANSAC plane baseline.
+
+Both methods end the same way: a floor plane in the camera frame, then a per-pixel
+decision by the signed height above that plane. Pixels near the plane are ground,
+pixels far *below* it are holes (drop-offs, stairs going down: the floor can only be
+seen below itself through an opening). What differs is how the plane is found.
+
+DCGD (Zatout et al. 2019, the seed paper's ground detector), vectorised:
+
+1. depth cuts every ``dz`` from ``z0`` to ``zf`` (the pass-through range);
+2. on every cut and image column, the pixel of minimal height. At a fixed depth z and
+   a fixed column the ray's x is fixed too, so the height above *any* floor the camera
+   is not upside down over falls as the image row grows: the lowest pixel is the one
+   with the largest camera y whatever the pitch and roll. The selection therefore needs
+   no prior gravity estimate, which is what makes the pitched and rolled cases work;
+3. every cut is split into sub-cuts at height jumps above ``h_err``; sub-cuts shorter
+   than ``size_err`` columns are noise and dropped;
+4. a sub-cut that is higher than each adjacent sub-cut it meets (a bump on the curve,
+   "convex") is an object standing on the floor and is removed; the removal is
+   repeated so that stacked bumps (a box on a box) go too. What is left ("concave")
+   is the ground candidate set;
+5. a least-squares plane through the candidates (after a small RANSAC that discards
+   the few candidates that were no floor, e.g. a cut where no floor row fell) gives
+   camera height, pitch and roll (:meth:`semsynth.camera.Pose.from_floor_plane`).
+
+The authors' code loops over cuts and columns in Python (~950 ms per frame, measured
+on this project's real frame); here the cuts run on a decimated grid (every
+``step``-th row and column) with array operations, and every full-resolution pixel is
+then decided by the fitted plane.
+
+A known pose (an IMU's pitch and roll plus the wearer's camera height) skips the
+estimation: its floor plane is used as it is and ``estimated`` is False.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import Camera, Pose
+from .errors import InputError
+
+# Kinect v1 axial noise: sigma_z = 1.425e-3 * z^2 (m), Khoshelham & Elberink 2012.
+KINECT_SIGMA_COEFF = 1.425e-3
+
+
+@dataclass(frozen=True)
+class _CommonParams:
+    """Settings shared by both methods: the range filter and the per-pixel decision."""
+
+    # Pass-through filter on depth (m): the paper keeps 800-4000 mm.
+    z_min_m: float = 0.8
+    z_max_m: float = 4.0
+    # A pixel is ground when |height above the plane| < tol_m + noise_k * sigma(z).
+    # tol_m = h_err of the authors' code (20 mm); noise_k = 2.5 sigma of the Kinect's
+    # axial noise keeps ~99 % of the floor at 4 m (measured here on sim frames).
+    tol_m: float = 0.02
+    noise_k: float = 2.5
+    sigma_coeff: float = KINECT_SIGMA_COEFF
+    # A pixel is a hole when it lies more than hole_m + noise_k * sigma(z) below the
+    # plane; 0.08 m is half a stair riser (a standard riser is 0.15-0.18 m), so a step
+    # down is a hole and floor noise is not.
+    hole_m: float = 0.08
+    # Plausibility of an estimated floor, else "no ground found": a head- or
+    # chest-mounted camera is 0.2-2.5 m above the floor, pitched at most 45 deg down
+    # and rolled at most 10 deg (the brief); the limits leave a margin.
+    min_height_m: float = 0.2
+    max_height_m: float = 2.5
+    min_pitch_deg: float = -30.0
+    max_pitch_deg: float = 70.0
+    max_roll_deg: float = 30.0
+    # Fewest ground pixels (full resolution) for the ground to count as found: 0.5 % of
+    # a 640 x 480 frame, about a 40 x 40 cm patch of floor at 2.5 m.
+    min_ground_pixels: int = 1500
+    # Decimation of the grid the plane is estimated on (the per-pixel decision is at
+    # full resolution): every 2nd row and column, 1/4 of the points.
+    step: int = 2
+    # RANSAC over candidate points: hypotheses, inlier distance (m), max sample size.
+    ransac_iterations: int = 64
+    ransac_threshold_m: float = 0.03
+    ransac_max_points: int = 2000
+    # Hypotheses lose below_weight per point lying more than below_m under them; a real
+    # floor only has hole pixels below it (a drop-off covering half the view still
+    # leaves the floor ahead of it winning), a wall taken for the floor has the floor.
+    below_m: float = 0.15
+    below_weight: float = 1.0
+    # The floor normal must be within this angle of the camera's up axis (-y): pitch
+    # 45 deg plus roll 10 deg is about 46 deg, so 60 deg keeps walls (90 deg) out.
+    max_tilt_deg: float = 60.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class DCGDParams(_CommonParams):
+    """DCGD settings; dz, h_err and size_err are the values of the authors' code."""
+
+    dz_m: float = 0.015  # depth step between cuts: 15 mm (authors' code)
+    h_err_m: float = 0.020  # height jump that splits a cut: 20 mm (authors' code)
+    size_err: int = 3  # sub-cuts shorter than this (columns) are noise (authors' code)
+    # Columns with no pixel in a cut that may sit inside one sub-cut (decimated
+    # columns): Kinect dropouts leave single empty columns on the floor.
+    max_gap: int = 2
+    # Rounds of convex removal (stacked bumps need one round per level; 4 covers a box
+    # on a box on a box, more changes nothing on the sim scenes).
+    rounds: int = 4
+
+
+@dataclass(frozen=True)
+class RansacParams(_CommonParams):
+    """RANSAC plane baseline: the largest plane whose normal points roughly up."""
+
+    ransac_iterations: int = 200  # more hypotheses than DCGD's fit: all points compete
+    ransac_threshold_m: float = 0.02  # inlier distance (m), as in Open3D's segment_plane examples
+    # Hypotheses are sampled from the bottom quarter of the image, where a level or
+    # down-pitched camera sees the floor (real frame: floor in rows 400-480 of 480); a
+    # uniform sample there is about half floor instead of ~7 % over the whole frame.
+    sample_from_row: float = 0.75
+
+
+@dataclass
+class GroundResult:
+    """Ground mask, hole mask and the floor plane; see docs/ARCHITECTURE.md."""
+
+    mask: np.ndarray
+    hole_mask: np.ndarray
+    plane: np.ndarray | None
+    pose: Pose | None
+    estimated: bool
+    found: bool
+    method: str
+    warnings: list[str] = field(default_factory=list)
+    # Pixels with a reading inside the pass-through range (the occupied space is
+    # in_range & ~mask & ~hole_mask).
+    in_range: np.ndarray | None = None
+    # Full-resolution height above the plane (m), NaN without a reading or plane.
+    height_m: np.ndarray | None = None
+
+    @property
+    def n_ground(self) -> int:
+        return int(self.mask.sum())
+
+    def occupied(self) -> np.ndarray:
+        """Pixels in range that are neither ground nor hole: the occupied space."""
+        base = self.in_range if self.in_range is not None else np.ones_like(self.mask)
+        return base & ~self.mask & ~self.hole_mask
+
+
+def _check_points(points_cam: np.ndarray, camera: Camera) -> np.ndarray:
+    if not isinstance(points_cam, np.ndarray) or points_cam.ndim != 3 or points_cam.shape[2] != 3:
+        raise InputError(f"points must be an (H, W, 3) array, got shape {getattr(points_cam, 'shape', None)}")
+    if points_cam.shape[:2] != (camera.height, camera.width):
+        raise InputError(
+            f"points are {points_cam.shape[1]} x {points_cam.shape[0]} but the camera is "
+            f"{camera.width} x {camera.height}"
+        )
+    return points_cam.astype(np.float32, copy=False)
+
+
+def _in_range(z: np.ndarray, p: _CommonParams) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        return (z >= p.z_min_m) & (z <= p.z_max_m)
+
+
+def _normalise_plane(n: np.ndarray, d: float) -> np.ndarray:
+    """Unit normal pointing towards the camera side (d > 0 means the camera is above)."""
+    norm = float(np.linalg.norm(n))
+    n, d = n / norm, d / norm
+    if d < 0:
+        n, d = -n, -d
+    return np.array([n[0], n[1], n[2], d], dtype=np.float64)
+
+
+def _lsq_plane(pts: np.ndarray) -> np.ndarray:
+    """Total least-squares plane through (N, 3) points (smallest singular vector)."""
+    pts = pts.astype(np.float64)
+    c = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - c, full_matrices=False)
+    n = vt[2]
+    return _normalise_plane(n, -float(n @ c))
+
+
+def _ransac_plane(
+    pts: np.ndarray, p: _CommonParams, iterations: int, threshold: float, hyp_pts: np.ndarray | None = None
+) -> np.ndarray | None:
+    """Plane with the best score among normals within max_tilt of the camera's up axis.
+
+    Hypotheses are drawn from ``hyp_pts`` (default: ``pts``) and all are scored against
+    one random subset of ``pts`` at once. The winner is refined by least squares on its
+    inliers (two rounds).
+    """
+    n_pts = len(pts)
+    if n_pts < 3:
+        return None
+    rng = np.random.default_rng(p.seed)
+    if n_pts > p.ransac_max_points:
+        pts = pts[rng.choice(n_pts, p.ransac_max_points, replace=False)]
+        n_pts = len(pts)
+    pts = pts.astype(np.float64)
+    hyp = pts if hyp_pts is None or len(hyp_pts) < 3 else hyp_pts.astype(np.float64)
+    idx = rng.integers(0, len(hyp), size=(iterations, 3))
+    a, b, c = hyp[idx[:, 0]], hyp[idx[:, 1]], hyp[idx[:, 2]]
+    normals = np.cross(b - a, c - a)
+    norms = np.linalg.norm(normals, axis=1)
+    good = norms > 1e-9
+    if not good.any():
+        return None
+    normals = normals[good] / norms[good, None]
+    a = a[good]
+    # orient each normal towards camera "up" (-y) and reject steep ones (walls)
+    flip = normals[:, 1] > 0
+    normals[flip] *= -1
+    cos_tilt = -normals[:, 1]
+    ok = cos_tilt >= math.cos(math.radians(p.max_tilt_deg))
+    if not ok.any():
+        return None
+    normals, a = normals[ok], a[ok]
+    ds = -np.einsum("ij,ij->i", normals, a)
+    signed = pts @ normals.T + ds[None, :]
+    # the floor is the lowest large plane: points far below a hypothesis (a wall or a
+    # table top taken for the floor) count against it
+    scores = (np.abs(signed) < threshold).sum(axis=0) - p.below_weight * (signed < -p.below_m).sum(axis=0)
+    best = int(np.argmax(scores))
+    if scores[best] < 3:
+        return None
+    plane = _normalise_plane(normals[best], float(ds[best]))
+    for _ in range(2):
+        inl = np.abs(pts @ plane[:3] + plane[3]) < threshold
+        if inl.sum() < 3:
+            break
+        plane = _lsq_plane(pts[inl])
+    return plane
+
+
+def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndarray:
+    """DCGD on an organised grid: a bool mask of the ground candidates (steps 1-4).
+
+    ``points`` (h, w, 3) camera frame, ``valid`` (h, w) readings inside the range.
+    """
+    h, w = valid.shape
+    rows, cols = np.nonzero(valid)
+    out = np.zeros((h, w), dtype=bool)
+    if rows.size == 0:
+        return out
+    y = points[rows, cols, 1]
+    z = points[rows, cols, 2]
+    n_cuts = int(math.floor((p.z_max_m - p.z_min_m) / p.dz_m)) + 1
+    cut = np.clip(((z - p.z_min_m) / p.dz_m).astype(np.int64), 0, n_cuts - 1)
+    key = cut * w + cols
+    # step 2: per (cut, column) the lowest pixel = the largest camera y
+    best = np.full(n_cuts * w, -np.inf, dtype=np.float32)
+    np.maximum.at(best, key, y)
+    winner = y >= best[key]
+    keys_w = key[winner]
+    # one value per occupied (cut, column), in row-major (cut, column) order
+    cell = np.flatnonzero(np.isfinite(best))
+    if cell.size == 0:
+        return out
+    cy = best[cell].astype(np.float64)
+    ccut, ccol = cell // w, cell % w
+    # step 3: split into sub-cuts at jumps > h_err, gaps > max_gap or a new cut
+    brk = np.ones(cell.size, dtype=bool)
+    brk[1:] = (
+        (ccut[1:] != ccut[:-1])
+        | (ccol[1:] - ccol[:-1] > p.max_gap + 1)
+        | (np.abs(cy[1:] - cy[:-1]) > p.h_err_m)
+    )
+    sub = np.cumsum(brk) - 1
+    n_sub = int(sub[-1]) + 1
+    size = np.bincount(sub, minlength=n_sub)
+    starts = np.flatnonzero(brk)
+    ends = np.append(starts[1:], cell.size) - 1
+    s_cut, s_first, s_last = ccut[starts], ccol[starts], ccol[ends]
+    y_first, y_last = cy[starts], cy[ends]
+    alive = size >= p.size_err
+    # step 4: remove convex sub-cuts (higher than every adjacent sub-cut), repeatedly
+    adj_gap = p.max_gap + 1  # sub-cuts this close (columns) meet
+    for _ in range(p.rounds):
+        ids = np.flatnonzero(alive)
+        if ids.size < 2:
+            break
+        same_prev = np.zeros(ids.size, dtype=bool)
+        same_prev[1:] = (s_cut[ids[1:]] == s_cut[ids[:-1]]) & (
+            s_first[ids[1:]] - s_last[ids[:-1]] <= adj_gap
+        )
+        # left junction of ids[i] is with ids[i-1]; right junction of ids[i] with ids[i+1]
+        has_left = same_prev
+        has_right = np.append(same_prev[1:], False)
+        # "higher" = smaller camera y by more than h_err at the facing ends
+        higher_left = np.zeros(ids.size, dtype=bool)
+        higher_left[1:] = y_first[ids[1:]] < y_last[ids[:-1]] - p.h_err_m
+        higher_right = np.zeros(ids.size, dtype=bool)
+        higher_right[:-1] = y_last[ids[:-1]] < y_first[ids[1:]] - p.h_err_m
+        convex = (has_left | has_right) & (~has_left | higher_left) & (~has_right | higher_right)
+        if not convex.any():
+            break
+        alive[ids[convex]] = False
+    keep_cell = np.zeros(n_cuts * w, dtype=bool)
+    keep_cell[cell[alive[sub]]] = True
+    sel = winner.copy()
+    sel[winner] = keep_cell[keys_w]
+    out[rows[sel], cols[sel]] = True
+    return out
+
+
+def _decide(points: np.ndarray, in_range: np.ndarray, plane: np.ndarray, p: _CommonParams):
+    """Full-resolution height above the plane, ground mask and hole mask."""
+    n = plane[:3].astype(np.float32)
+    height = (points.reshape(-1, 3) @ n).reshape(points.shape[:2])
+    height += np.float32(plane[3])
+    z = points[..., 2]
+    slack = np.float32(p.noise_k * p.sigma_coeff) * z * z
+    with np.errstate(invalid="ignore"):
+        ground = in_range & (np.abs(height) < np.float32(p.tol_m) + slack)
+        hole = in_range & (height < -(np.float32(p.hole_m) + slack))
+    return height, ground, hole
+
+
+def _check_plane(plane: np.ndarray, p: _CommonParams) -> tuple[Pose, list[str]]:
+    pose = Pose.from_floor_plane(plane)
+    problems = []
+    if not (p.min_height_m <= pose.height_m <= p.max_height_m):
+        problems.append(f"camera height {pose.height_m:.2f} m outside {p.min_height_m}-{p.max_height_m} m")
+    if not (p.min_pitch_deg <= pose.pitch_deg <= p.max_pitch_deg):
+        problems.append(f"pitch {pose.pitch_deg:.1f} deg outside {p.min_pitch_deg}-{p.max_pitch_deg} deg")
+    if abs(pose.roll_deg) > p.max_roll_deg:
+        problems.append(f"roll {pose.roll_deg:.1f} deg beyond +-{p.max_roll_deg} deg")
+    return pose, problems
+
+
+def detect_ground(
+    points_cam: np.ndarray,
+    camera: Camera,
+    method: str = "dcgd",
+    pose: Pose | None = None,
+    params: DCGDParams | RansacParams | None = None,
+) -> GroundResult:
+    """Find the floor in an organised camera-frame cloud (NaN = no reading).
+
+    "No ground" is an outcome, not an error: ``found`` is False, the masks are empty
+    and ``warnings`` says why.
+    """
+    if method not in ("dcgd", "ransac"):
+        raise InputError(f"unknown ground method {method!r} (known: dcgd, ransac)")
+    if params is None:
+        params = DCGDParams() if method == "dcgd" else RansacParams()
+    pts = _check_points(points_cam, camera)
+    hgt, wid = pts.shape[:2]
+    in_range = _in_range(pts[..., 2], params)
+    empty = np.zeros((hgt, wid), dtype=bool)
+    warnings: list[str] = []
+
+    def none_found(reason: str, plane=None, est_pose=None) -> GroundResult:
+        warnings.append(f"no ground found: {reason}")
+        return GroundResult(
+            mask=empty, hole_mask=empty.copy(), plane=plane, pose=est_pose if pose is None else pose,
+            estimated=pose is None, found=False, method=method, warnings=warnings, in_range=in_range,
+            height_m=None,
+        )
+
+    if pose is not None:
+        plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
+        height, ground, hole = _decide(pts, in_range, plane, params)
+        n = int(ground.sum())
+        if n < params.min_ground_pixels:
+            warnings.append(
+                f"no ground found: only {n} pixels lie on the floor of the given pose "
+                f"(need {params.min_ground_pixels})"
+            )
+            return GroundResult(empty, empty.copy(), plane, pose, False, False, method, warnings, in_range,
+                                height)
+        return GroundResult(ground, hole, plane, pose, False, True, method, warnings, in_range, height)
+
+    if not in_range.any():
+        return none_found(f"no depth reading within {params.z_min_m}-{params.z_max_m} m")
+    s = max(1, int(params.step))
+    sub_pts = pts[::s, ::s]
+    sub_valid = in_range[::s, ::s]
+    if method == "dcgd":
+        cand = dcgd_candidates(sub_pts, sub_valid, params)
+        cand_pts = sub_pts[cand]
+        if len(cand_pts) < 3:
+            return none_found("DCGD kept no floor candidates")
+        plane = _ransac_plane(cand_pts, params, params.ransac_iterations, params.ransac_threshold_m)
+    else:
+        # hypotheses from the lower part of the image, where a forward-looking camera
+        # sees the floor; all points score them
+        low = sub_valid.copy()
+        low[: int(low.shape[0] * params.sample_from_row), :] = False
+        plane = _ransac_plane(sub_pts[sub_valid], params, params.ransac_iterations, params.ransac_threshold_m,
+                              hyp_pts=sub_pts[low])
+    if plane is None:
+        return none_found("no plane with an upward normal")
+    est_pose, problems = _check_plane(plane, params)
+    if problems:
+        return none_found("; ".join(problems), plane, est_pose)
+    # least-squares fit on the pixels the plane calls ground (decimated grid), then the
+    # per-pixel decision at full resolution
+    _, g_sub, _ = _decide(sub_pts, sub_valid, plane, params)
+    if g_sub.sum() >= 3:
+        refined = _lsq_plane(sub_pts[g_sub])
+        r_pose, r_problems = _check_plane(refined, params)
+        if not r_problems:
+            plane, est_pose = refined, r_pose
+    height, ground, hole = _decide(pts, in_range, plane, params)
+    n = int(ground.sum())
+    if n < params.min_ground_pixels:
+        return none_found(f"only {n} pixels on the best floor plane (need {params.min_ground_pixels})",
+                          plane, est_pose)
+    return GroundResult(ground, hole, plane, est_pose, True, True, method, warnings, in_range, height)
