@@ -28,8 +28,12 @@ from .errors import InputError
 # Intrinsics of the Kinect v1 that recorded ../shared/data/real (the authors' values,
 # see that folder's README); 640 x 480 is the sensor's depth resolution.
 KINECT1 = dict(
-    fx=582.62448167737955, fy=582.69103270988637, cx=313.04475870804731, cy=238.44389626620386,
-    width=640, height=480,
+    fx=582.62448167737955,
+    fy=582.69103270988637,
+    cx=313.04475870804731,
+    cy=238.44389626620386,
+    width=640,
+    height=480,
 )
 
 PRESETS: dict[str, dict] = {"kinect1": KINECT1}
@@ -83,8 +87,12 @@ class Camera:
             raise InputError(f"camera YAML lacks {', '.join(missing)}", path)
         try:
             return cls(
-                fx=float(data["fx"]), fy=float(data["fy"]), cx=float(data["cx"]), cy=float(data["cy"]),
-                width=int(data["width"]), height=int(data["height"]),
+                fx=float(data["fx"]),
+                fy=float(data["fy"]),
+                cx=float(data["cx"]),
+                cy=float(data["cy"]),
+                width=int(data["width"]),
+                height=int(data["height"]),
                 name=str(data.get("name", path.stem)),
             )
         except (TypeError, ValueError) as exc:

@@ -1,0 +1,112 @@
+"""``semsynth synthesize DEPTH... --out DIR``: depth frames to pin frames."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def add_pipeline_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--camera",
+        default="kinect1",
+        help="camera preset (kinect1) or a YAML file with fx, fy, cx, cy, width, height",
+    )
+    p.add_argument("--pitch", type=float, help="known camera pitch in degrees, positive = looking down (IMU)")
+    p.add_argument("--roll", type=float, help="known camera roll in degrees (IMU)")
+    p.add_argument("--camera-height", type=float, help="known camera height above the floor in metres")
+    p.add_argument("--device", default="basisr", help="pin-display preset or YAML file (default: basisr)")
+    p.add_argument("--labels", default="zatout2021", help="label set name or file (default: zatout2021)")
+    p.add_argument("--segmentation", choices=("fast", "dbscan"), default="fast")
+    p.add_argument("--ground", choices=("dcgd", "ransac"), default="dcgd")
+    p.add_argument("--mode", choices=("semantic", "raw"), default="semantic")
+    p.add_argument("--no-classify", action="store_true", help="map segments by geometry only")
+
+
+def pipeline_kwargs(args: argparse.Namespace) -> dict:
+    from ..camera import Pose
+
+    given = [args.pitch is not None, args.roll is not None, args.camera_height is not None]
+    pose = None
+    if any(given):
+        if args.camera_height is None:
+            raise InputError(
+                "--pitch/--roll need --camera-height too (a known pose is height, pitch and roll)"
+            )
+        if not 0.05 < args.camera_height < 5.0:
+            raise InputError(f"--camera-height {args.camera_height} m is outside 0.05-5 m")
+        pose = Pose(args.camera_height, args.pitch or 0.0, args.roll or 0.0)
+    return dict(
+        camera=args.camera,
+        device=args.device,
+        labels=args.labels,
+        ground=args.ground,
+        segmentation=args.segmentation,
+        mode=args.mode,
+        pose=pose,
+        classifier=None if args.no_classify else "default",
+    )
+
+
+def synthesize_files(
+    inputs: list[str | Path], out: str | Path, progress: bool = True, **kwargs
+) -> list[dict]:
+    """Run the pipeline on every input (models loaded once) and write DIR/<stem>/...
+
+    Returns one record per input: its outputs and scene. Inputs are checked before any
+    work starts, so a typo in the tenth file does not leave nine folders behind.
+    """
+    from tqdm import tqdm
+
+    from ..fileio import ensure_dir
+    from ..outputs import write_outputs
+    from ..pipeline import Pipeline
+
+    paths = [Path(p) for p in inputs]
+    for p in paths:
+        if not p.exists():
+            raise InputError("file not found", p)
+    stems = [p.stem for p in paths]
+    if len(set(stems)) != len(stems):
+        raise InputError("two inputs share a file name; their outputs would overwrite each other", out)
+    out = ensure_dir(out)
+    pipe = Pipeline(**kwargs)
+    records = []
+    for p in tqdm(
+        paths, desc="synthesize", unit="frame", disable=not progress or len(paths) < 2, file=sys.stderr
+    ):
+        result = pipe.run(p, name=str(p))
+        files = write_outputs(result, out / p.stem)
+        records.append({"input": str(p), "outputs": files, "scene": result.scene})
+    return records
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import emit_json
+
+    records = synthesize_files(args.depth, args.out, progress=not args.json, **pipeline_kwargs(args))
+    if args.json:
+        emit_json(records)
+    else:
+        for r in records:
+            segs = r["scene"]["segments"]
+            names = ", ".join(s["label"] or "unlabeled" for s in segs) or "no objects"
+            print(f"{r['input']}: {len(segs)} segments ({names}) -> {Path(r['outputs']['pins.npy']).parent}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "synthesize",
+        help="turn depth frames into tactile pin frames",
+        description="For each depth frame (16-bit PNG in mm or .npy in metres) write "
+        "DIR/<stem>/pins.npy, pins.png, ground.png and scene.json.",
+    )
+    p.add_argument("depth", nargs="+", help="depth files")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--json", action="store_true", help="print machine-readable results")
+    add_pipeline_options(p)
+    p.set_defaults(func=run)

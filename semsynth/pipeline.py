@@ -1,0 +1,291 @@
+"""One depth frame in, one tactile pin frame and its scene description out.
+
+:class:`Pipeline` holds what is costly to set up (camera rays, the device, the label
+set, the classifier) so that many frames can be processed in one process;
+:func:`synthesize` is the one-call form. Stages run in the order of
+docs/ARCHITECTURE.md and each one's time goes into ``scene["timing_ms"]``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .camera import Camera, Pose, resolve_camera
+from .depthio import load_depth
+from .device import DeviceSpec, load_device
+from .errors import InputError
+from .features import FeatureThresholds, SegmentFeatures, compute_features
+from .ground import GroundResult, detect_ground
+from .labels import LabelSet, load_label_set
+from .segment import Segmentation, segment
+from .synthesis import FAR_M, NEAR_M, PinMapper, SceneObject, ViewField, raw_pins, synthesize_pins
+
+SCHEMA_VERSION = 1
+
+# Paper, section "Semantic classification": only predictions with probability higher than
+# 0.85 are kept; below it the object is mapped by its geometry alone.
+PROB_THRESHOLD = 0.85
+
+# A stairs segment whose points lie mostly below the floor plane by more than this goes
+# down (one Kinect-noise sigma at 4 m is 23 mm; a stair riser is at least 100 mm).
+DROP_BELOW_M = 0.05
+
+
+@dataclass
+class SynthesisResult:
+    """Everything one frame produced; ``pins`` and ``scene`` are what gets written."""
+
+    pins: np.ndarray
+    scene: dict[str, Any]
+    depth: np.ndarray
+    ground: GroundResult
+    segmentation: Segmentation | None
+    segments: list[SegmentFeatures] = field(default_factory=list)
+
+
+class Pipeline:
+    """The configured pipeline; call :meth:`run` on each frame.
+
+    Parameters mirror ``semsynth synthesize``: ``camera`` a preset name, YAML path or
+    Camera; ``pose`` a known pose (from an IMU) or None to estimate it from the ground;
+    ``classifier`` "default" (the shipped PointNet), None (geometry only) or an object
+    with ``predict_batch``.
+    """
+
+    def __init__(
+        self,
+        camera: str | Path | Camera = "kinect1",
+        device: str | Path | DeviceSpec = "basisr",
+        labels: str | Path | LabelSet = "zatout2021",
+        ground: str = "dcgd",
+        segmentation: str = "fast",
+        mode: str = "semantic",
+        pose: Pose | None = None,
+        classifier: Any = "default",
+        prob_threshold: float = PROB_THRESHOLD,
+        near_m: float = NEAR_M,
+        far_m: float = FAR_M,
+        thresholds: FeatureThresholds | None = None,
+    ):
+        if ground not in ("dcgd", "ransac"):
+            raise InputError(f"unknown ground method {ground!r} (dcgd or ransac)")
+        if segmentation not in ("fast", "dbscan"):
+            raise InputError(f"unknown segmentation method {segmentation!r} (fast or dbscan)")
+        if mode not in ("semantic", "raw"):
+            raise InputError(f"unknown mode {mode!r} (semantic or raw)")
+        if not 0.0 <= prob_threshold <= 1.0:
+            raise InputError(f"probability threshold must be in [0, 1], got {prob_threshold}")
+        self.camera = resolve_camera(camera)
+        self.device = load_device(device)
+        self.label_set = labels if isinstance(labels, LabelSet) else load_label_set(labels)
+        self.ground_method = ground
+        self.segmentation_method = segmentation
+        self.mode = mode
+        self.pose = pose
+        self.prob_threshold = prob_threshold
+        self.view = ViewField(near_m, far_m)
+        self.thresholds = thresholds or FeatureThresholds()
+        self.mapper = PinMapper(self.device, self.view)
+        self.classifier = _resolve_classifier(classifier)
+
+    def run(self, depth: str | Path | np.ndarray, name: str = "depth") -> SynthesisResult:
+        timing: dict[str, float] = {}
+        warnings: list[str] = []
+        t = time.perf_counter()
+
+        def lap(stage: str) -> None:
+            nonlocal t
+            now = time.perf_counter()
+            timing[stage] = round((now - t) * 1000.0, 3)
+            t = now
+
+        depth_m = load_depth(depth, self.camera, name=name)
+        # Pass-through filter (paper: only depths between 800 and 4000 mm are kept).
+        depth_m = np.where((depth_m >= self.view.near_m) & (depth_m <= self.view.far_m), depth_m, np.nan)
+        depth_m = depth_m.astype(np.float32)
+        points_cam = self.camera.backproject(depth_m)
+        lap("load")
+
+        ground = detect_ground(points_cam, self.camera, method=self.ground_method, pose=self.pose)
+        warnings.extend(ground.warnings)
+        lap("ground")
+
+        pose = ground.pose
+        segmentation: Segmentation | None = None
+        segments: list[SegmentFeatures] = []
+        holes_xz = np.empty((0, 2), dtype=np.float32)
+        predictions: list[dict[str, Any]] = []
+        placements = None
+        if pose is None:
+            warnings.append("no ground found: the camera pose is unknown, so nothing can be placed")
+            pins = self._blank()
+            lap("segment")
+        else:
+            points_g = pose.to_ground(points_cam)
+            valid = np.isfinite(points_g[..., 0])
+            occupied = valid & ~ground.mask & ~ground.hole_mask
+            if ground.hole_mask.any():
+                holes_xz = points_g[ground.hole_mask][:, [0, 2]]
+            lap("transform")
+            segmentation = segment(points_g, occupied, method=self.segmentation_method)
+            lap("segment")
+            segments = compute_features(points_g, segmentation, self.thresholds)
+            lap("features")
+            predictions = self._classify(segments)
+            lap("classify")
+            if not segments:
+                warnings.append("no objects found above the ground")
+            if self.mode == "raw":
+                pins = raw_pins(
+                    points_g[occupied], self.device, self.thresholds.height_edges_m, holes_xz, self.view
+                )
+            else:
+                objects = [self._scene_object(s, p) for s, p in zip(segments, predictions, strict=True)]
+                pins, placements = synthesize_pins(objects, self.device, self.label_set, holes_xz, self.view)
+            lap("synthesis")
+        timing["total"] = round(sum(timing.values()), 3)
+        scene = self._scene_dict(name, ground, segments, predictions, placements, warnings, timing)
+        return SynthesisResult(
+            pins=pins, scene=scene, depth=depth_m, ground=ground, segmentation=segmentation, segments=segments
+        )
+
+    # -- stages -------------------------------------------------------------------
+
+    def _blank(self) -> np.ndarray:
+        from .synthesis import blank_frame
+
+        return blank_frame(self.device)
+
+    def _classify(self, segments: list[SegmentFeatures]) -> list[dict[str, Any]]:
+        """Semantic label per segment, ``None`` below the probability threshold."""
+        out: list[dict[str, Any]] = []
+        results = []
+        if self.classifier is not None and segments:
+            # the classifier wants +z up (gravity); the ground frame has y up
+            clouds = [s.points[:, [0, 2, 1]] for s in segments]
+            results = self.classifier.predict_batch(clouds)
+        for i, s in enumerate(segments):
+            if not results:
+                out.append({"label": None, "fine_label": None, "prob": None, "raw_label": None})
+                continue
+            r = results[i]
+            label = r.label if r.prob >= self.prob_threshold else None
+            if label == "stairs":
+                label = "stairs_down" if s.centroid_m[1] < -DROP_BELOW_M else "stairs_up"
+            out.append(
+                {"label": label, "fine_label": r.fine_label, "prob": float(r.prob), "raw_label": r.label}
+            )
+        return out
+
+    def _scene_object(self, s: SegmentFeatures, pred: dict[str, Any]) -> SceneObject:
+        return SceneObject(
+            id=s.id,
+            footprint_m=s.footprint_m,
+            centroid_m=s.centroid_m,
+            height_class=s.height_class,
+            area_class=s.area_class,
+            label=pred["label"],
+            drop=bool(s.centroid_m[1] < -DROP_BELOW_M),
+        )
+
+    def _scene_dict(
+        self, name, ground, segments, predictions, placements, warnings, timing
+    ) -> dict[str, Any]:
+        pose = ground.pose
+        plane = None if ground.plane is None else [round(float(v), 6) for v in ground.plane]
+        seg_dicts = []
+        for i, s in enumerate(segments):
+            pred = (
+                predictions[i] if i < len(predictions) else {"label": None, "fine_label": None, "prob": None}
+            )
+            place = placements[i] if placements else None
+            if place is None:
+                rc = np.rint(self.mapper.to_pin(s.centroid_m[[0, 2]][None])[0]).astype(int)
+                pin = [int(rc[0]), int(rc[1])]
+                footprint_pins = None
+            else:
+                pin = None if place.pin is None else [int(place.pin[0]), int(place.pin[1])]
+                footprint_pins = place.footprint_pins
+                warnings.extend(f"segment {s.id}: {w}" for w in place.warnings)
+            seg_dicts.append(
+                {
+                    "id": int(s.id),
+                    "label": pred["label"],
+                    "fine_label": pred["fine_label"],
+                    "prob": pred["prob"],
+                    "n_points": int(s.n_points),
+                    "height_m": round(float(s.height_m), 4),
+                    "area_m2": round(float(s.area_m2), 4),
+                    "height_class": int(s.height_class),
+                    "area_class": int(s.area_class),
+                    "centroid_m": [round(float(v), 4) for v in s.centroid_m],
+                    "footprint_m": [[round(float(x), 4), round(float(z), 4)] for x, z in s.footprint_m],
+                    "pin": pin,
+                    "footprint_pins": footprint_pins,
+                }
+            )
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "semsynth_version": __version__,
+            "source": str(name),
+            "camera": {
+                **self.camera.to_dict(),
+                "height_m": None if pose is None else round(float(pose.height_m), 4),
+                "pitch_deg": None if pose is None else round(float(pose.pitch_deg), 3),
+                "roll_deg": None if pose is None else round(float(pose.roll_deg), 3),
+                "estimated": bool(ground.estimated),
+            },
+            "ground": {
+                "method": ground.method,
+                "found": bool(ground.found),
+                "pixels": int(ground.mask.sum()),
+                "hole_pixels": int(ground.hole_mask.sum()),
+                "plane": plane,
+            },
+            "device": {
+                "name": self.device.name,
+                "rows": self.device.rows,
+                "cols": self.device.cols,
+                "pitch_mm": self.device.pitch_mm,
+                "levels": self.device.n_levels,
+                "view_m": [self.view.near_m, self.view.far_m],
+            },
+            "labels": self.label_set.name,
+            "mode": self.mode,
+            "segmentation": self.segmentation_method,
+            "prob_threshold": self.prob_threshold,
+            "warnings": warnings,
+            "timing_ms": timing,
+            "segments": seg_dicts,
+        }
+
+
+def _resolve_classifier(classifier: Any) -> Any:
+    if classifier is None or classifier is False:
+        return None
+    if isinstance(classifier, str):
+        if classifier != "default":
+            raise InputError(f"unknown classifier {classifier!r} (use 'default' or none)")
+        try:
+            from .classify import load_default
+        except ImportError:  # the classification module is optional until its weights ship
+            return None
+        return load_default()
+    if not hasattr(classifier, "predict_batch"):
+        raise InputError("classifier must have a predict_batch(list_of_points) method")
+    return classifier
+
+
+def synthesize(
+    depth: str | Path | np.ndarray, camera: str | Path | Camera = "kinect1", **kwargs: Any
+) -> SynthesisResult:
+    """Run the whole pipeline on one frame; keyword arguments are :class:`Pipeline`'s."""
+    return Pipeline(camera=camera, **kwargs).run(
+        depth, name=str(depth) if isinstance(depth, (str, Path)) else "depth"
+    )

@@ -1,0 +1,60 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from semsynth.camera import Camera, Pose, resolve_camera
+from semsynth.errors import InputError
+
+
+def test_kinect_preset_matches_the_real_frame_intrinsics():
+    cam = Camera.preset("kinect1")
+    assert (cam.width, cam.height) == (640, 480)
+    assert cam.fx == pytest.approx(582.624, abs=1e-3) and cam.cy == pytest.approx(238.444, abs=1e-3)
+    assert 55 < cam.hfov_deg < 60  # the maker's 57 degrees
+
+
+def test_backproject_then_project_is_identity():
+    cam = Camera.preset("kinect1")
+    depth = np.full((480, 640), 2.0, dtype=np.float32)
+    pts = cam.backproject(depth)
+    uv = cam.project(pts.reshape(-1, 3))
+    u, v = np.meshgrid(np.arange(640), np.arange(480))
+    assert np.allclose(uv[:, 0], u.ravel(), atol=1e-3) and np.allclose(uv[:, 1], v.ravel(), atol=1e-3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(h=st.floats(0.3, 2.5), pitch=st.floats(-10, 60), roll=st.floats(-15, 15))
+def test_pose_round_trips_through_the_floor_plane(h, pitch, roll):
+    pose = Pose(h, pitch, roll)
+    back = Pose.from_floor_plane(pose.floor_plane_cam())
+    assert back.height_m == pytest.approx(h, abs=1e-9)
+    assert back.pitch_deg == pytest.approx(pitch, abs=1e-6)
+    assert back.roll_deg == pytest.approx(roll, abs=1e-6)
+    floor_pt = np.array([[0.4, 0.0, 2.5]])
+    assert np.allclose(pose.to_ground(pose.to_camera(floor_pt)), floor_pt, atol=1e-5)
+
+
+def test_pitch_down_points_the_optical_axis_at_the_floor():
+    fwd = Pose(1.0, 30.0, 0.0).rotation() @ [0, 0, 1]
+    assert fwd[1] == pytest.approx(-math.sin(math.radians(30)))
+
+
+def test_camera_yaml_and_errors(tmp_path):
+    good = tmp_path / "cam.yaml"
+    good.write_text("fx: 500\nfy: 500\ncx: 160\ncy: 120\nwidth: 320\nheight: 240\n")
+    assert resolve_camera(good).width == 320
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("fx: [unclosed\n")
+    with pytest.raises(InputError, match="bad.yaml"):
+        resolve_camera(bad)
+    partial = tmp_path / "partial.yaml"
+    partial.write_text("fx: 500\n")
+    with pytest.raises(InputError, match="lacks"):
+        resolve_camera(partial)
+    with pytest.raises(InputError, match="unknown camera preset"):
+        resolve_camera("kinect9")
+    with pytest.raises(InputError, match="positive"):
+        Camera(fx=-1, fy=1, cx=0, cy=0, width=10, height=10)
