@@ -1,0 +1,121 @@
+import numpy as np
+import pytest
+
+from semsynth.device import load_device
+from semsynth.labels import load_label_set
+from semsynth.synthesis import (
+    FOOTPRINT,
+    GROUND,
+    HOLE,
+    INACTIVE,
+    TAN_HALF_HFOV,
+    PinMapper,
+    SceneObject,
+    raw_pins,
+    synthesize_pins,
+)
+
+BASISR = load_device("basisr")
+ZATOUT = load_label_set("zatout2021")
+
+
+def _square(x, z, half):
+    return np.array([[x - half, z - half], [x + half, z - half], [x + half, z + half], [x - half, z + half]])
+
+
+def test_basisr_geometry_is_the_authors_simulator():
+    assert (BASISR.rows, BASISR.cols) == (61, 83)
+    n = int(BASISR.active_mask().sum())
+    assert 2900 <= n <= 3200  # issue #2: "about 3,000 pins inside the trapezoid"
+
+
+def test_view_field_corners_land_on_the_trapezoid_edges():
+    m = PinMapper(BASISR)
+    # the paper's mapping: uniform scale d'/d = H / (L - l) mm per metre
+    assert m.scale_mm_per_m == pytest.approx(183.52 / 3.2)
+    near_centre, far_centre = m.to_pin(np.array([[0.0, 0.8], [0.0, 4.0]]))
+    assert near_centre[0] == pytest.approx(BASISR.rows - 0.5, abs=0.3)  # reader's edge
+    assert far_centre[0] == pytest.approx(-0.5, abs=0.01)  # far edge
+    assert near_centre[1] == pytest.approx((BASISR.cols - 1) / 2)
+    # the view field's far corners: half-width L tan(hfov/2) -> half the large base, 125 mm
+    right_far = m.to_pin(np.array([[4.0 * TAN_HALF_HFOV, 4.0]]))[0]
+    assert (right_far[1] + 0.5) * 3.0 - BASISR.width_mm / 2 == pytest.approx(125.0, abs=0.5)
+    back = m.to_ground(m.to_pin(np.array([[0.3, 2.1]])))
+    assert np.allclose(back, [[0.3, 2.1]])
+
+
+def test_labelled_object_footprint_and_label_levels():
+    obj = SceneObject(
+        id=0,
+        footprint_m=_square(0.0, 2.4, 0.3),
+        centroid_m=np.array([0.0, 0.4, 2.4]),
+        height_class=1,
+        label="sit",
+    )
+    frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
+    r, c = place.pin
+    pattern = ZATOUT.label_for("sit").pattern
+    window = frame[r - 2 : r + 3, c - 2 : c + 3]
+    assert np.all(window[pattern == -2] == 4)  # '#' at level 3 + height class 1
+    assert np.all(window[pattern == -1] == FOOTPRINT)
+    assert place.label_drawn and place.footprint_pins > 25
+    # 0.6 m square at 57.35 mm/m = 34 mm = about 11.5 pins across
+    assert 100 <= place.footprint_pins <= 170
+    assert set(np.unique(frame)) == {INACTIVE, GROUND, FOOTPRINT, 4}
+
+
+def test_unlabeled_object_is_drawn_at_its_height_class_level():
+    obj = SceneObject(id=3, footprint_m=_square(-0.4, 3.0, 0.2), centroid_m=np.array([-0.4, 1.5, 3.0]), height_class=2)
+    frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
+    assert not place.label_drawn
+    assert (frame == 5).sum() == place.footprint_pins and FOOTPRINT not in frame
+
+
+def test_holes_and_drops_are_level_zero():
+    xs, zs = np.meshgrid(np.linspace(-0.2, 0.2, 30), np.linspace(1.5, 1.8, 30))
+    holes = np.stack([xs.ravel(), zs.ravel()], axis=1)
+    frame, _ = synthesize_pins([], BASISR, ZATOUT, holes_xz_m=holes)
+    assert (frame == HOLE).sum() > 30
+    drop = SceneObject(
+        id=1,
+        footprint_m=_square(0.3, 2.0, 0.25),
+        centroid_m=np.array([0.3, -0.4, 2.0]),
+        height_class=0,
+        label="stairs_down",
+        drop=True,
+    )
+    frame, (place,) = synthesize_pins([drop], BASISR, ZATOUT)
+    r, c = place.pin
+    pattern = ZATOUT.label_for("stairs_down").pattern
+    window = frame[r - 2 : r + 3, c - 2 : c + 3]
+    assert np.all(window[pattern == -2] == 3) and np.all(window[pattern == -1] == HOLE)
+
+
+def test_label_at_the_edge_moves_inside_whole():
+    # near the left edge of the view, where the trapezoid is narrow
+    x = -0.8 * TAN_HALF_HFOV * 1.0
+    obj = SceneObject(
+        id=0, footprint_m=_square(x, 1.0, 0.1), centroid_m=np.array([x, 0.5, 1.0]), height_class=0, label="put_on"
+    )
+    frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
+    assert place.label_drawn
+    r, c = place.pin
+    pattern = ZATOUT.label_for("put_on").pattern
+    assert np.all(frame[r - 2 : r + 3, c - 2 : c + 3][pattern == -2] == 3)
+    assert any("moved" in w for w in place.warnings)
+
+
+def test_objects_outside_the_view_are_reported():
+    obj = SceneObject(id=0, footprint_m=_square(0, 6.0, 0.2), centroid_m=np.array([0, 0.5, 6.0]), height_class=0)
+    frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
+    assert place.pin is None and place.warnings == ["outside the pin area"]
+    assert set(np.unique(frame)) == {INACTIVE, GROUND}
+
+
+def test_raw_mode_maps_point_heights():
+    pts = np.array([[0.0, 0.3, 2.0], [0.0, 0.95, 2.0], [0.5, 1.6, 3.0], [-0.3, 0.02, 1.5]], np.float32)
+    frame = raw_pins(pts, BASISR, height_edges_m=(0.6, 1.2))
+    m = PinMapper(BASISR)
+    r, c, _ = m.pin_index(pts[:, [0, 2]])
+    assert frame[r[0], c[0]] == 4  # the highest point on that pin: 0.95 m -> medium
+    assert frame[r[2], c[2]] == 5 and frame[r[3], c[3]] == FOOTPRINT
