@@ -1,0 +1,495 @@
+"""The tactile exploration environment: a finger on a simulated pin display.
+
+Why: label legibility and scene ambiguity are measured by simulation before studies with
+people. An explorer (scripted or learned) moves a finger over the display that the pipeline
+drew, and must find or name what it feels. This module holds the machinery shared by every
+task (:mod:`envs.tasks` adds the goal, the answers and the rewards), like MiniGrid's core.
+
+World
+    The device (:class:`semsynth.device.DeviceSpec`) shows a pin frame through a
+    :class:`semsynth.device.display.PinDisplay`, so a new frame takes the device's refresh
+    time, pins move (row by row on some devices) and touching a device that forbids it while
+    it draws is flagged. The finger is a pymunk body (:mod:`envs.finger_body`) stepped at a
+    fixed physics rate (default 25 Hz, one physics step per env step, dt = 40 ms), kept on the
+    device. The finger feels a k x k patch of pins (k from :class:`semsynth.touch.FingerModel`,
+    10 mm across by default); the percept is the mean over ``n_path_samples`` points along the
+    path of the step, so a fast swipe blurs the pins (it "feels less") and a still finger feels
+    them exactly.
+
+Observation (``gymnasium.spaces.Dict``)
+    ``touch``     uint8 (k, k): felt level scaled to 0..250 (level * 250 / (n_levels - 1)), the
+                  mean along the path; 255 marks a pin that moved during the step (a moving pin
+                  cannot be read). Pins off the active area feel like level 0 (the housing).
+    ``position``  float32 (2,) in [0, 1]: finger x / width, y / depth (proprioception: the user
+                  knows where the hand is even on devices without touch sensing).
+    ``velocity``  float32 (2,) in [-1, 1]: finger velocity / maximum speed.
+    ``time``      float32 (1,) in [0, 1]: fraction of the time budget used.
+    Tasks may add keys (locate adds ``target``, a one-hot over the label set's labels).
+
+Action
+    Default (registered ids ``SemSynth/Tactile*-v0``): ``Box(-1, 1, (3,), float32)`` because
+    stable-baselines3 supports Box/Discrete/MultiDiscrete actions but not Dict or Tuple ones.
+    ``a[0:2]`` is the commanded velocity as a fraction of the maximum speed; ``a[2]`` encodes
+    the discrete answer: ``a[2] <= 0`` means "no answer, keep exploring", otherwise answer
+    ``min(n - 1, floor(a[2] * n))`` of the task's ``answers`` (n answers split (0, 1]).
+    Out-of-range values are clipped; NaN or inf raise ``ValueError``.
+    ``action_format="dict"`` gives ``Dict(move=Box(-1, 1, (2,)), answer=Discrete(n + 1))`` with
+    answer 0 = none, i = answers[i - 1] (the issue's Dict action, for code that is not SB3).
+    ``discrete=True`` (ids ``SemSynth/Tactile*-Discrete-v0``): ``Discrete(5 + n)``: 0 stay,
+    1 right (+x), 2 left, 3 towards the reader (+y), 4 away, at ``discrete_speed`` x max speed;
+    5 + i answers ``answers[i]``.
+
+Episode
+    An answer that the task treats as final terminates; the time budget (simulated seconds,
+    default 30 s) truncates. Rewards are documented per task in :mod:`envs.tasks`.
+
+Info (every step)
+    ``t`` simulated seconds, ``refreshing`` (the display is drawing), ``touch_during_refresh``
+    (the finger touched while a device that forbids it was drawing), ``n_touch_during_refresh``
+    (steps so far), ``answer`` (the answer given this step or None) plus the task's keys.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from semsynth.device import DeviceSpec, load_device
+from semsynth.errors import InputError
+from semsynth.labels import LabelSet, load_label_set
+
+from .finger_body import FingerBody, FingerDynamics
+from .layouts import LayoutParams, Scene, load_scene, procedural_scene
+
+TOUCH_MOVING = 255  # uint8 marker of a pin that moved during the step
+TOUCH_MAX = 250  # uint8 value of the top level (255 is reserved for moving pins)
+
+
+def _load_finger(finger: Any):
+    """A :class:`semsynth.touch.FingerModel` from None (defaults), a model, a dict or a file."""
+    from semsynth import touch
+
+    if finger is None:
+        return touch.FingerModel()
+    if isinstance(finger, touch.FingerModel):
+        return finger
+    if isinstance(finger, dict):
+        return touch.FingerModel(**finger)
+    if hasattr(finger, "__fspath__"):
+        return touch.FingerModel.from_yaml(finger)
+    raise InputError(f"cannot make a finger model from {finger!r}: give a FingerModel, a dict or a YAML file")
+
+
+def patch_pins(finger, spec: DeviceSpec) -> int:
+    """How many pins across the finger's patch on this device (the percept is k x k)."""
+    return int(finger.patch_size(spec.pitch_mm))
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines an environment instance (picklable, printable)."""
+
+    label_set: str = "zatout2021"  # the seed paper's label set
+    device: str = "basisr"  # the authors' simulator geometry
+    time_budget_s: float = 30.0  # issue #5: simulated seconds per episode
+    n_path_samples: int = 4  # chosen here: 4 points per 40 ms step = one per 1 mm at 100 mm/s
+    discrete: bool = False
+    discrete_speed: float = 0.5  # chosen here: half the maximum speed, slow enough to read a label
+    action_format: str = "box"
+    scene_update_s: float | None = None  # a new frame (the scene shifted) arrives at this time
+    settled_start: bool = True  # the first frame is already drawn when the episode starts
+
+
+class TactileEnv(gym.Env):
+    """Base class: a finger exploring a pin display. Subclasses set the task (see module doc)."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 25}
+    answers: tuple[str, ...] = ("done",)
+    task_name = "explore"
+
+    def __init__(self, label_set: str | LabelSet = "zatout2021", device: str | DeviceSpec = "basisr",
+                 finger: Any = None, scene: str | Scene = "procedural", time_budget_s: float = 30.0,
+                 dynamics: FingerDynamics | dict | None = None, layout: LayoutParams | dict | None = None,
+                 discrete: bool = False, discrete_speed: float = 0.5, action_format: str = "box",
+                 n_path_samples: int = 4, scene_update_s: float | None = None, settled_start: bool = True,
+                 render_mode: str | None = None):
+        super().__init__()
+        if not (isinstance(time_budget_s, int | float) and math.isfinite(time_budget_s) and time_budget_s > 0):
+            raise InputError(f"time_budget_s must be a positive number of seconds, got {time_budget_s!r}")
+        if action_format not in ("box", "dict"):
+            raise InputError(f"action_format must be 'box' or 'dict', got {action_format!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InputError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        if int(n_path_samples) < 1:
+            raise InputError("n_path_samples must be >= 1")
+        self.spec_device: DeviceSpec = load_device(device)
+        self.label_set: LabelSet = load_label_set(label_set)
+        self.finger = _load_finger(finger)
+        if isinstance(dynamics, dict):
+            dynamics = FingerDynamics(**dynamics)
+        self.dyn: FingerDynamics = dynamics or FingerDynamics()
+        if isinstance(layout, dict):
+            layout = LayoutParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in layout.items()})
+        self.layout: LayoutParams = layout or LayoutParams()
+        self.config = EnvConfig(label_set=self.label_set.name, device=self.spec_device.name,
+                                time_budget_s=float(time_budget_s), n_path_samples=int(n_path_samples),
+                                discrete=bool(discrete), discrete_speed=float(discrete_speed),
+                                action_format=action_format, scene_update_s=scene_update_s,
+                                settled_start=bool(settled_start))
+        self.render_mode = render_mode
+        self.label_names: tuple[str, ...] = tuple(self.label_set.labels)
+        self.dt = self.dyn.dt
+        self.n_steps_budget = max(1, int(round(time_budget_s / self.dt)))
+
+        spec = self.spec_device
+        self._active = spec.active_mask()
+        self.width_mm, self.depth_mm = spec.width_mm, spec.depth_mm
+        self._fixed_scene: Scene | None = None
+        if isinstance(scene, Scene):
+            self._fixed_scene = scene
+        elif scene != "procedural":
+            self._fixed_scene = load_scene(scene, spec, self.label_set)
+        self._scene_source = "procedural" if self._fixed_scene is None else self._fixed_scene.source
+
+        # Patch geometry, precomputed once: flat offsets into a padded level array.
+        # Same convention as semsynth.touch.feel: the centre pin is the one whose cell holds the
+        # finger centre, the patch the k x k block around it, pins outside the round patch unfelt.
+        self.k = patch_pins(self.finger, spec)
+        self._r = self.finger.radius_pins(spec.pitch_mm)
+        self._pad = self.k + 1
+        self._wp = spec.cols + 2 * self._pad
+        self._hp = spec.rows + 2 * self._pad
+        ii, jj = np.meshgrid(np.arange(self.k), np.arange(self.k), indexing="ij")
+        self._offs = (ii * self._wp + jj).ravel().astype(np.intp)
+        self._inv_p = 1.0 / spec.pitch_mm
+        self._outside_patch = ~self.finger.patch_mask(spec.pitch_mm).ravel()
+        if not self._outside_patch.any():
+            self._outside_patch = None
+        S = int(n_path_samples)
+        self._fracs = (np.arange(S) + 1.0) / S  # path points, ending at the new position
+        self._S = S
+        lv = spec.n_levels - 1
+        # uint8 value for a sum of S levels: round(sum / S * 250 / (n_levels - 1))
+        self._touch_lut = np.round(np.arange(S * lv + 1) / S * (TOUCH_MAX / lv)).astype(np.uint8)
+        self._levels_pad = np.zeros(self._hp * self._wp, dtype=np.intp)
+        self._moving_pad = np.zeros(self._hp * self._wp, dtype=bool)
+
+        self.body = FingerBody(self.dyn, self.width_mm, self.depth_mm)
+        self._vmax = self.dyn.max_speed_mm_s
+        self._display = None
+        self.scene: Scene | None = None
+        self._renderer = None
+        self.trail: list[tuple[float, float]] = []
+
+        n = len(self.answers)
+        self.n_answers = n
+        if discrete:
+            self.action_space = spaces.Discrete(5 + n)
+            s = discrete_speed
+            self._moves = ((0.0, 0.0), (s, 0.0), (-s, 0.0), (0.0, s), (0.0, -s))
+        elif action_format == "dict":
+            self.action_space = spaces.Dict({"move": spaces.Box(-1.0, 1.0, (2,), np.float32),
+                                             "answer": spaces.Discrete(n + 1)})
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+        obs = {
+            "touch": spaces.Box(0, 255, (self.k, self.k), np.uint8),
+            "position": spaces.Box(0.0, 1.0, (2,), np.float32),
+            "velocity": spaces.Box(-1.0, 1.0, (2,), np.float32),
+            "time": spaces.Box(0.0, 1.0, (1,), np.float32),
+        }
+        obs.update(self._task_spaces())
+        self.observation_space = spaces.Dict(obs)
+        self._t = 0.0
+        self._step_i = 0
+        self._touch = np.zeros((self.k, self.k), np.uint8)
+        self._last_idx = self._offs.copy()
+
+    # ------------------------------------------------------------------ task hooks
+    def _task_spaces(self) -> dict[str, spaces.Space]:
+        return {}
+
+    def _task_obs(self, obs: dict[str, np.ndarray]) -> None:
+        pass
+
+    def _task_reset(self, rng: np.random.Generator, options: dict | None) -> tuple[float, float]:
+        """Choose the task's goal; return the finger's start (x, y) mm."""
+        return float(rng.uniform(0, self.width_mm)), float(rng.uniform(0, self.depth_mm))
+
+    def _task_step(self, idx: np.ndarray) -> float:
+        """Per-step reward given the flat pad indices felt this step (S, k*k)."""
+        return 0.0
+
+    def _task_answer(self, answer: int, info: dict) -> tuple[float, bool]:
+        """Reward and terminated for answer index ``answer``."""
+        return 0.0, True
+
+    def _task_info(self, info: dict) -> None:
+        pass
+
+    def _task_final(self, info: dict) -> None:
+        pass
+
+    # ------------------------------------------------------------------ scene and display
+    def _new_scene(self, rng: np.random.Generator) -> Scene:
+        if self._fixed_scene is not None:
+            return self._fixed_scene
+        return procedural_scene(rng, self._active, self.label_set, self.layout, self._layout_labels(rng))
+
+    def _layout_labels(self, rng: np.random.Generator) -> tuple[str, ...] | None:
+        return None
+
+    def device_frame(self, scene: Scene) -> np.ndarray:
+        """The frame as this device shows it: levels fitted to its level count and faults."""
+        frame = scene.frame
+        spec = self.spec_device
+        if int(frame.max(initial=0)) > spec.n_levels - 1:
+            frame = _fit_levels(frame, spec)
+        return spec.apply_faults(frame)
+
+    def _show(self, frame: np.ndarray, t: float) -> None:
+        from semsynth.device.display import PinDisplay
+
+        if self._display is None:
+            self._display = PinDisplay(self.spec_device)
+        self._display.show(frame, t)
+        self._sync_display(t)
+
+    def _sync_display(self, t: float) -> None:
+        st = self._display.state(t)
+        levels = np.asarray(st.levels)
+        pad = self._pad
+        lp = self._levels_pad.reshape(self._hp, self._wp)
+        lp[pad:pad + levels.shape[0], pad:pad + levels.shape[1]] = np.clip(np.rint(levels), 0, None)
+        mp = self._moving_pad.reshape(self._hp, self._wp)
+        moving = np.asarray(st.moving, dtype=bool)
+        mp[pad:pad + levels.shape[0], pad:pad + levels.shape[1]] = moving
+        self._refreshing = bool(st.refreshing)
+        self._touch_forbidden = not bool(st.touch_allowed)
+        self._any_moving = bool(moving.any())
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        self.scene = self._new_scene(rng)
+        self._t = 0.0
+        self._step_i = 0
+        self._n_touch_refresh = 0
+        self._updated = False
+        self._display = None
+        frame = self.device_frame(self.scene)
+        start_t = -(self.spec_device.refresh_s + 1.0) if self.config.settled_start else 0.0
+        self._show(frame, start_t)
+        self._sync_display(0.0)
+        x, y = self._task_reset(rng, options)
+        self.body.place(x, y)
+        self.trail = [(self.body.x, self.body.y)]
+        idx = self._path_indices(x, y, x, y)
+        self._feel(idx)
+        self._task_step(idx)
+        info = self._info(None, False)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), info
+
+    def step(self, action):
+        vx, vy, answer = self._decode(action)
+        body = self.body
+        x0, y0 = body.x, body.y
+        body.step(vx * self._vmax, vy * self._vmax)
+        x1, y1 = body.x, body.y
+        self._t += self.dt
+        self._step_i += 1
+        t = self._t
+        if self.config.scene_update_s is not None and not self._updated and t >= self.config.scene_update_s:
+            self._scene_update(t)
+        if self._refreshing or self._any_moving:
+            self._sync_display(t)
+        touched_refresh = self._touch_forbidden
+        if touched_refresh:
+            self._n_touch_refresh += 1
+        idx = self._path_indices(x0, y0, x1, y1)
+        self._feel(idx)
+        reward = self._task_step(idx) - 0.2 / self.n_steps_budget  # time cost: 0.2 over the whole budget
+        terminated = False
+        info = self._info(answer, touched_refresh)
+        if answer is not None:
+            r, terminated = self._task_answer(answer, info)
+            reward += r
+        truncated = (not terminated) and self._step_i >= self.n_steps_budget
+        if terminated or truncated:
+            self._task_final(info)
+        if self.render_mode is not None:
+            self.trail.append((x1, y1))
+            if self.render_mode == "human":
+                self.render()
+        return self._obs(), float(reward), terminated, truncated, info
+
+    # ------------------------------------------------------------------ internals
+    def _decode(self, action) -> tuple[float, float, int | None]:
+        if self.config.discrete:
+            a = int(action)
+            if not 0 <= a < 5 + self.n_answers:
+                raise ValueError(f"action {action!r} outside Discrete({5 + self.n_answers})")
+            if a < 5:
+                mx, my = self._moves[a]
+                return mx, my, None
+            return 0.0, 0.0, a - 5
+        if self.config.action_format == "dict":
+            move = np.asarray(action["move"], dtype=np.float64)
+            if move.shape != (2,) or not np.isfinite(move).all():
+                raise ValueError(f"action 'move' must be 2 finite numbers, got {action['move']!r}")
+            ans = int(action["answer"])
+            if not 0 <= ans <= self.n_answers:
+                raise ValueError(f"action 'answer' must be 0..{self.n_answers}, got {ans}")
+            return (min(1.0, max(-1.0, move[0])), min(1.0, max(-1.0, move[1])),
+                    None if ans == 0 else ans - 1)
+        try:
+            a0, a1, a2 = action
+            a0, a1, a2 = float(a0), float(a1), float(a2)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be 3 numbers (vx, vy, answer), got {action!r}") from None
+        if not (math.isfinite(a0) and math.isfinite(a1) and math.isfinite(a2)):
+            raise ValueError(f"action contains NaN or inf: {action!r} (the finger cannot move there)")
+        a0 = -1.0 if a0 < -1.0 else (1.0 if a0 > 1.0 else a0)
+        a1 = -1.0 if a1 < -1.0 else (1.0 if a1 > 1.0 else a1)
+        if a2 <= 0.0:
+            return a0, a1, None
+        n = self.n_answers
+        return a0, a1, min(n - 1, int(a2 * n))
+
+    def encode_answer(self, answer: int | str | None, vx: float = 0.0, vy: float = 0.0):
+        """The action that gives ``answer`` (index or name; None: just move) in this env's format."""
+        if isinstance(answer, str):
+            answer = self.answers.index(answer)
+        if self.config.discrete:
+            if answer is None:
+                return _nearest_move(vx, vy)
+            return 5 + answer
+        if self.config.action_format == "dict":
+            return {"move": np.array([vx, vy], np.float32), "answer": 0 if answer is None else answer + 1}
+        a2 = -1.0 if answer is None else (answer + 0.5) / self.n_answers
+        return np.array([vx, vy, a2], np.float32)
+
+    def _path_indices(self, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+        """Flat pad indices (S, k*k) of the patch at each path point of this step."""
+        f = self._fracs
+        xs = x0 + (x1 - x0) * f
+        ys = y0 + (y1 - y0) * f
+        # patch top-left pin = centre pin (floor(x / pitch)) - r; the pad absorbs the edges
+        c0 = np.floor(xs * self._inv_p).astype(np.intp)
+        r0 = np.floor(ys * self._inv_p).astype(np.intp)
+        base = (r0 + (self._pad - self._r)) * self._wp + (c0 + (self._pad - self._r))
+        return base[:, None] + self._offs
+
+    def _feel(self, idx: np.ndarray) -> None:
+        s = self._levels_pad[idx].sum(axis=0)
+        touch = self._touch_lut[s]
+        if self._outside_patch is not None:
+            touch[self._outside_patch] = 0
+        if self._any_moving:
+            mv = self._moving_pad[idx].any(axis=0)
+            touch[mv] = TOUCH_MOVING
+        self._touch = touch.reshape(self.k, self.k)
+        self._last_idx = idx
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        b = self.body
+        obs = {
+            "touch": self._touch,
+            "position": np.array((b.x / self.width_mm, b.y / self.depth_mm), np.float32),
+            "velocity": np.array((b.vx / self._vmax, b.vy / self._vmax), np.float32),
+            "time": np.array((min(1.0, self._step_i / self.n_steps_budget),), np.float32),
+        }
+        self._task_obs(obs)
+        return obs
+
+    def _info(self, answer: int | None, touched_refresh: bool) -> dict[str, Any]:
+        info = {"t": self._t, "refreshing": self._refreshing, "touch_during_refresh": touched_refresh,
+                "n_touch_during_refresh": self._n_touch_refresh,
+                "answer": None if answer is None else self.answers[answer]}
+        self._task_info(info)
+        return info
+
+    def _scene_update(self, t: float) -> None:
+        """A new frame arrives mid-episode: the scene shifted by a few pins (the user moved)."""
+        rng = self.np_random
+        dr, dc = (int(v) for v in rng.integers(-3, 4, size=2))
+        self.scene = self.scene.shifted(dr, dc, self._active)
+        self._updated = True
+        self._display.show(self.device_frame(self.scene), t)
+        self._sync_display(t)
+        self._on_scene_update()
+
+    def _on_scene_update(self) -> None:
+        pass
+
+    # ------------------------------------------------------------------ helpers for tasks/agents
+    def pin_of(self, x_mm: float, y_mm: float) -> tuple[int, int]:
+        p = self.spec_device.pitch_mm
+        return int(min(self.spec_device.rows - 1, max(0, y_mm // p))), int(min(self.spec_device.cols - 1,
+                                                                                 max(0, x_mm // p)))
+
+    def pin_centre_mm(self, r: int, c: int) -> tuple[float, float]:
+        p = self.spec_device.pitch_mm
+        return (c + 0.5) * p, (r + 0.5) * p
+
+    def felt_pins(self) -> np.ndarray:
+        """(rows, cols) of the pins under the patch after the last step (for renderers and tests)."""
+        idx = self._last_idx[-1]
+        r = idx // self._wp - self._pad
+        c = idx % self._wp - self._pad
+        return np.stack([r, c], axis=-1)
+
+    def describe(self) -> dict[str, Any]:
+        return {"task": self.task_name, **asdict(self.config), "answers": list(self.answers),
+                "patch_pins": self.k, "dt_s": self.dt, "dynamics": asdict(self.dyn),
+                "scene": self._scene_source}
+
+    # ------------------------------------------------------------------ render / pickling
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to make()")
+            return None
+        from .render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self, human=self.render_mode == "human")
+        return self._renderer.draw(self)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_renderer"] = None
+        return d
+
+
+def _nearest_move(vx: float, vy: float) -> int:
+    if abs(vx) < 1e-9 and abs(vy) < 1e-9:
+        return 0
+    if abs(vx) >= abs(vy):
+        return 1 if vx > 0 else 2
+    return 3 if vy > 0 else 4
+
+
+def _fit_levels(frame: np.ndarray, spec: DeviceSpec) -> np.ndarray:
+    """Fit a 6-level frame to a device with fewer levels via the device package's policy."""
+    try:
+        from semsynth.device.fit import fit_frame  # the device engineer's documented policy
+    except ImportError:  # pragma: no cover - depends on the device package's version
+        fit_frame = None
+    if fit_frame is not None:
+        out = fit_frame(frame, spec)
+        return np.asarray(getattr(out, "pins", out), dtype=np.int8)
+    top = spec.n_levels - 1
+    return np.where(frame < 0, -1, np.minimum(frame, top)).astype(np.int8)
