@@ -53,13 +53,14 @@ class _CommonParams:
     # Pass-through filter on depth (m): the paper keeps 800-4000 mm.
     z_min_m: float = 0.8
     z_max_m: float = 4.0
-    # A pixel is ground when |height above the plane| < tol_m + noise_k * sigma(z).
-    # tol_m = h_err of the authors' code (20 mm); noise_k = 2.5 sigma of the Kinect's
-    # axial noise keeps ~99 % of the floor at 4 m (measured here on sim frames).
+    # A pixel is ground when |height above the plane| < tol_m + noise_k * sigma_h, where
+    # sigma_h = sigma_coeff * z * d is the height noise of a floor pixel at depth z seen
+    # from d above (see _decide). tol_m = h_err of the authors' code (20 mm), noise_k
+    # = 2.5 sigma.
     tol_m: float = 0.02
     noise_k: float = 2.5
     sigma_coeff: float = KINECT_SIGMA_COEFF
-    # A pixel is a hole when it lies more than hole_m + noise_k * sigma(z) below the
+    # A pixel is a hole when it lies more than hole_m + noise_k * sigma_h below the
     # plane; 0.08 m is half a stair riser (a standard riser is 0.15-0.18 m), so a step
     # down is a hole and floor noise is not.
     hole_m: float = 0.08
@@ -81,14 +82,20 @@ class _CommonParams:
     ransac_iterations: int = 64
     ransac_threshold_m: float = 0.03
     ransac_max_points: int = 2000
-    # Hypotheses lose below_weight per point lying more than below_m under them; a real
-    # floor only has hole pixels below it (a drop-off covering half the view still
-    # leaves the floor ahead of it winning), a wall taken for the floor has the floor.
+    # Hypotheses lose below_weight per point lying more than below_m under them: a wall
+    # or table top taken for the floor has the floor below it. Measured here: weight 1
+    # made a level camera over a wide pit (sim "hole" seed 0) take the pit bottom for
+    # the floor (the floor has the pit below it); 0.25 keeps both cases right.
     below_m: float = 0.15
-    below_weight: float = 1.0
+    below_weight: float = 0.25
     # The floor normal must be within this angle of the camera's up axis (-y): pitch
     # 45 deg plus roll 10 deg is about 46 deg, so 60 deg keeps walls (90 deg) out.
     max_tilt_deg: float = 60.0
+    # Band around the RANSAC plane whose pixels feed the final least-squares fit (m);
+    # measured here on the real frame (its floor spans only z = 2.0-2.5 m, so height and
+    # pitch trade off): bands of 0.03 / 0.04 / 0.05 m give DCGD heights of 0.84 / 0.86 /
+    # 0.87 m against the 0.89 m of the data's README; sim frames stay within 5 mm.
+    fit_band_m: float = 0.05
     seed: int = 0
 
 
@@ -309,8 +316,11 @@ def _decide(points: np.ndarray, in_range: np.ndarray, plane: np.ndarray, p: _Com
     n = plane[:3].astype(np.float32)
     height = (points.reshape(-1, 3) @ n).reshape(points.shape[:2])
     height += np.float32(plane[3])
+    # The axial noise sigma(z) = c z^2 moves a point along its ray; its height changes by
+    # sigma(z) |n . r| with r = p / z, and |n . r| = (d - height) / z ~ d / z near the
+    # plane. So the height noise of a floor pixel is c z d: small at grazing angles.
     z = points[..., 2]
-    slack = np.float32(p.noise_k * p.sigma_coeff) * z * z
+    slack = np.float32(p.noise_k * p.sigma_coeff * abs(plane[3])) * z
     with np.errstate(invalid="ignore"):
         ground = in_range & (np.abs(height) < np.float32(p.tol_m) + slack)
         hole = in_range & (height < -(np.float32(p.hole_m) + slack))
@@ -320,6 +330,8 @@ def _decide(points: np.ndarray, in_range: np.ndarray, plane: np.ndarray, p: _Com
 def _check_plane(plane: np.ndarray, p: _CommonParams) -> tuple[Pose, list[str]]:
     pose = Pose.from_floor_plane(plane)
     problems = []
+    if plane[1] > 0:
+        problems.append("the plane's up side faces away from the image's up (camera upside down or a ceiling)")
     if not (p.min_height_m <= pose.height_m <= p.max_height_m):
         problems.append(f"camera height {pose.height_m:.2f} m outside {p.min_height_m}-{p.max_height_m} m")
     if not (p.min_pitch_deg <= pose.pitch_deg <= p.max_pitch_deg):
@@ -395,9 +407,13 @@ def detect_ground(
     est_pose, problems = _check_plane(plane, params)
     if problems:
         return none_found("; ".join(problems), plane, est_pose)
-    # least-squares fit on the pixels the plane calls ground (decimated grid), then the
-    # per-pixel decision at full resolution
-    _, g_sub, _ = _decide(sub_pts, sub_valid, plane, params)
+    # least-squares fit on the decimated pixels within fit_band_m of the plane (wider
+    # than the per-pixel decision: a short stretch of floor constrains pitch poorly, so
+    # every floor pixel helps), then the per-pixel decision at full resolution
+    h_sub = sub_pts.reshape(-1, 3) @ plane[:3].astype(np.float32) + np.float32(plane[3])
+    with np.errstate(invalid="ignore"):
+        g_sub = sub_valid.ravel() & (np.abs(h_sub) < params.fit_band_m)
+    g_sub = g_sub.reshape(sub_valid.shape)
     if g_sub.sum() >= 3:
         refined = _lsq_plane(sub_pts[g_sub])
         r_pose, r_problems = _check_plane(refined, params)
