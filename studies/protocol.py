@@ -246,6 +246,15 @@ def _validate(raw: dict, f: _Fields, path: Path) -> Protocol:
     name = f.get(raw, (), "name", str)
     seed = f.get(raw, (), "seed", int, lo=0)
     device = f.get(raw, (), "device", str)
+    try:
+        from semsynth.device import load_device
+    except ImportError:  # pragma: no cover - the device models ship with semsynth
+        load_device = None
+    if load_device is not None:
+        try:
+            load_device(device)
+        except InputError as exc:
+            raise f.fail(("device",), exc.reason) from None
     finger = f.get(raw, (), "finger", dict, default={})
     label_sets = f.get(raw, (), "label_sets", list)
     if not label_sets:

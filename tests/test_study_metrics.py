@@ -1,0 +1,153 @@
+"""Metrics and the paired comparison on hand-checked cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from semsynth.errors import InputError
+from studies.compare import compare_label_sets, pair_trials
+from studies.metrics import (
+    NO_ANSWER,
+    PinGrid,
+    bootstrap_mean_ci,
+    confusion_matrix,
+    coverage_and_revisits,
+    first_contact_time,
+    information_transfer_bits,
+    path_length_mm,
+    revisit_count,
+)
+
+
+def grid(rows=10, cols=10, pitch=3.0):
+    c, r = np.meshgrid(np.arange(cols), np.arange(rows))
+    xy = np.stack([(c + 0.5) * pitch, (r + 0.5) * pitch], axis=-1)
+    return PinGrid.from_arrays(xy, np.ones((rows, cols), bool), pitch)
+
+
+def test_information_transfer_hand_cases():
+    assert information_transfer_bits(np.eye(8) * 5) == pytest.approx(3.0)
+    assert information_transfer_bits(np.ones((4, 4))) == pytest.approx(0.0, abs=1e-12)
+    # two classes, one of four trials confused: IT = 1 - H(row|col) computed by hand
+    m = np.array([[2, 0], [1, 1]])
+    p = m / 4
+    hand = sum(p[i, j] * math.log2(p[i, j] / (p[i].sum() * p[:, j].sum()))
+               for i in range(2) for j in range(2) if m[i, j])
+    assert information_transfer_bits(m) == pytest.approx(hand)
+    assert information_transfer_bits(np.zeros((3, 3))) == 0.0
+
+
+def test_confusion_matrix_has_a_no_answer_column():
+    m, cols = confusion_matrix(["a", "a", "b", "b"], ["a", None, "a", "zzz"], ["a", "b"])
+    assert cols == ["a", "b", NO_ANSWER]
+    assert m.tolist() == [[1, 0, 1], [1, 0, 1]]
+
+
+def test_path_length_counts_only_contact_segments():
+    x = np.array([0.0, 3.0, 3.0, 0.0, 0.0])
+    y = np.array([0.0, 0.0, 4.0, 4.0, 0.0])
+    assert path_length_mm(x, y, np.ones(5, bool)) == pytest.approx(14.0)
+    assert path_length_mm(x, y, np.array([1, 1, 0, 1, 1], bool)) == pytest.approx(3.0 + 4.0)
+
+
+def test_under_matches_brute_force():
+    g = grid(12, 15, 2.5)
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(-3, 40, 50), rng.uniform(-3, 33, 50)
+    si, pin = g.under(x, y, 5.0)
+    got = set(zip(si.tolist(), pin.tolist(), strict=True))
+    flat = g.xy.reshape(-1, 2)
+    want = {(i, j) for i in range(50) for j in range(len(flat))
+            if (flat[j, 0] - x[i]) ** 2 + (flat[j, 1] - y[i]) ** 2 <= 25.0}
+    assert got == want
+
+
+def test_coverage_and_revisits():
+    g = grid(10, 10, 3.0)  # 30 x 30 mm
+    # one sample at a pin centre with a 1 mm radius touches exactly that pin
+    cov, rev, touched = coverage_and_revisits(g, np.array([4.5]), np.array([4.5]), np.array([True]), 1.0)
+    assert cov == pytest.approx(0.01) and touched[1, 1] and touched.sum() == 1 and rev == 0
+    # no contact: nothing covered
+    cov, _, _ = coverage_and_revisits(g, np.array([4.5]), np.array([4.5]), np.array([False]), 1.0)
+    assert cov == 0.0
+    # cells of 10 mm: A -> B -> A is one revisit, A -> B -> A -> B two
+    x = np.array([1.0, 2.0, 15.0, 16.0, 3.0, 15.0])
+    y = np.zeros(6) + 1
+    assert revisit_count(x[:5], y[:5], np.ones(5, bool), 10.0) == 1
+    assert revisit_count(x, y, np.ones(6, bool), 10.0) == 2
+    # lifting the finger and putting it down in the same cell is a revisit
+    assert revisit_count(np.array([1.0, 1.0, 1.0]), np.ones(3), np.array([1, 0, 1], bool), 10.0) == 1
+
+
+def test_first_contact_time():
+    g = grid()
+    t = np.arange(5) / 10
+    x = np.array([0.0, 10.0, 20.0, 25.5, 25.5])
+    y = np.full(5, 25.5)
+    target = np.array([[8, 8]])  # centre at (25.5, 25.5)
+    c = np.ones(5, bool)
+    assert first_contact_time(g, t, x, y, c, target, 5.0) == pytest.approx(0.3)  # (20, 25.5) is 5.5 mm off
+    assert first_contact_time(g, t, x, y, c, target, 6.0) == pytest.approx(0.2)
+    c[3] = False
+    assert first_contact_time(g, t, x, y, c, target, 5.0) == pytest.approx(0.4)
+    assert first_contact_time(g, t, x, y, np.zeros(5, bool), target, 5.0) is None
+
+
+def test_bootstrap_ci_brackets_the_mean_and_clusters_widen_it():
+    rng = np.random.default_rng(0)
+    # 10 participants with very different means: trials within a participant are correlated
+    clusters = np.repeat(np.arange(10), 20)
+    v = rng.normal(0, 0.1, 200) + np.repeat(rng.normal(0, 1, 10), 20)
+    m, lo, hi = bootstrap_mean_ci(v, 1000, seed=1)
+    mc, loc, hic = bootstrap_mean_ci(v, 1000, seed=1, clusters=clusters)
+    assert lo < m < hi and loc < mc < hic and m == pytest.approx(mc)
+    assert (hic - loc) > 2 * (hi - lo)
+    assert bootstrap_mean_ci(v, 500, seed=3) == bootstrap_mean_ci(v, 500, seed=3)
+
+
+def rows_for(acc_a, acc_b, t_a, t_b, n_part=6, n_trials=10, seed=0):
+    rng = np.random.default_rng(seed)
+    rows = []
+    for p in range(n_part):
+        for k in range(n_trials):
+            for ls, acc, tm in (("A", acc_a, t_a), ("B", acc_b, t_b)):
+                rows.append({"participant": f"P{p}", "key": f"b/{k}", "label_set": ls, "task": "identify",
+                             "target": "sit" if k % 2 else "door", "practice": False,
+                             "correct": bool(rng.random() < acc), "time_to_answer_s": tm + rng.normal(0, 0.5),
+                             "time_limit_s": 20.0})
+    rows.append({**rows[0], "practice": True, "key": "practice/0"})
+    return rows
+
+
+def test_compare_detects_a_real_difference():
+    res = compare_label_sets(rows_for(0.95, 0.4, 5.0, 9.0), "A", "B", n_boot=500)
+    assert res["n_pairs"] == 60 and res["n_participants"] == 6
+    ad, td = res["accuracy_diff"], res["time_diff_s"]
+    assert 0.3 < ad["mean"] < 0.8 and ad["ci"][0] > 0 and ad["p_value"] < 1e-4
+    assert td["ci"][1] < 0 and td["mean"] == pytest.approx(-4.0, abs=0.5) and td["p_value"] < 1e-6
+    assert set(res["per_class"]) == {"sit", "door"}
+
+
+def test_compare_of_a_set_with_itself_finds_nothing():
+    rows = rows_for(0.7, 0.7, 6.0, 6.0)
+    same = [dict(r, label_set="B") for r in rows if r["label_set"] == "A"] + \
+           [r for r in rows if r["label_set"] == "A"]
+    res = compare_label_sets(same, "A", "B", n_boot=300)
+    assert res["accuracy_diff"]["mean"] == 0.0 and res["accuracy_diff"]["p_value"] == 1.0
+    assert res["time_diff_s"]["mean"] == 0.0 and res["time_diff_s"]["p_value"] == 1.0
+
+
+def test_timeouts_count_at_the_time_limit_and_pairs_need_both_sets():
+    rows = rows_for(1.0, 1.0, 5.0, 5.0, n_part=1, n_trials=2)
+    for r in rows:
+        if r["label_set"] == "B":
+            r["time_to_answer_s"] = None
+            r["correct"] = False
+    res = compare_label_sets(rows, "A", "B", n_boot=100)
+    assert res["time_b_s"] == pytest.approx(20.0)
+    assert len(pair_trials(rows[:-2], "A", "B")) == 1
+    with pytest.raises(InputError, match="no trials pair"):
+        compare_label_sets(rows, "A", "C")
