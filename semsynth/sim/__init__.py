@@ -1,0 +1,27 @@
+"""Synthetic depth frames of procedural indoor scenes with exact ground truth.
+
+``make_scene`` builds a scene in the ground frame, ``render`` ray-casts it through a camera
+at a pose (Embree via trimesh) with an optional Kinect v1 sensor model, and returns the
+depth together with ground, hole and instance masks and per-object truth. ``demo_scene``
+is the fixed scene of ``semsynth demo``.
+"""
+
+from .noise import KinectNoise
+from .raycast import raycast_depth
+from .scene import (
+    DEMO_POSE,
+    FINE_TO_SEMANTIC,
+    SCENE_KINDS,
+    ObjectTruth,
+    RenderedFrame,
+    SceneObject,
+    SceneSpec,
+    demo_scene,
+    make_scene,
+    render,
+)
+
+__all__ = [
+    "DEMO_POSE", "FINE_TO_SEMANTIC", "SCENE_KINDS", "KinectNoise", "ObjectTruth", "RenderedFrame",
+    "SceneObject", "SceneSpec", "demo_scene", "make_scene", "raycast_depth", "render",
+]

@@ -1,0 +1,464 @@
+"""Procedural indoor scenes in the ground frame and their rendering with exact ground truth.
+
+A scene is a floor (possibly with a pit cut into it) plus objects (walls, furniture, stairs),
+all as meshes in the ground frame (origin on the floor below the camera, x right, y up,
+z forward). :func:`render` ray-casts one frame through a :class:`~semsynth.camera.Camera` at
+a :class:`~semsynth.camera.Pose` and reads every ground-truth mask off the same rays as the
+depth, so truth and depth can never disagree.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import trimesh
+from scipy.spatial import ConvexHull
+
+from ..camera import Camera, Pose
+from . import primitives as prim
+from .noise import KinectNoise, apply_range, kinect_noise, quantize
+from .raycast import CompiledMeshes, cast
+
+# Fine furniture classes -> the semantic classes the network predicts (issue #3).
+FINE_TO_SEMANTIC: dict[str, str] = {
+    "chair": "sit", "bed": "sit", "sofa": "sit", "bench": "sit", "stool": "sit",
+    "table": "put_on", "desk": "put_on", "night_stand": "put_on",
+    "dresser": "put_in", "wardrobe": "put_in", "bookshelf": "put_in",
+    "bathtub": "bathtub", "toilet": "toilet", "stairs": "stairs",
+}
+
+SCENE_KINDS = ("room", "stairs_up", "stairs_down", "hole", "empty", "no_ground")
+
+# Horizontal half field of view used to keep objects in view: the kinect1 preset's
+# 2 atan(320 / 582.6) = 57.6 deg, i.e. tan(28.8 deg) = 0.55; 0.45 leaves a margin for yaw.
+_VIEW_SLOPE = 0.45
+# Pass-through window of the paper's pipeline (0.8-4.0 m); objects are placed inside it.
+_VIEW_NEAR_M, _VIEW_FAR_M = 0.8, 4.0
+# Wall height 2.5 m and thickness 0.1 m: common residential values (Neufert, Architects' Data).
+_WALL_H_M, _WALL_T_M = 2.5, 0.1
+# Stair geometry: riser 0.15-0.19 m and tread 0.25-0.32 m span residential and public
+# building codes (IRC R311.7.5: riser <= 196 mm, tread >= 254 mm; IBC 1011.5: 102-178 mm, >= 279 mm).
+_RISE_M, _TREAD_M = (0.15, 0.19), (0.25, 0.32)
+
+
+@dataclass
+class SceneObject:
+    """One thing in the scene: a closed mesh in the ground frame plus what it is.
+
+    ``kind``: "box", "cylinder", "wall", "stairs_up", "stairs_down" or a fine furniture class
+    ("chair", ...). ``fine_label``: the fine class (ModelNet40 name) when the object stands
+    for one, else None. ``semantic``: the semantic class derived from it.
+    """
+
+    mesh: trimesh.Trimesh
+    kind: str
+    fine_label: str | None = None
+    semantic: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.semantic is None and self.fine_label is not None:
+            self.semantic = FINE_TO_SEMANTIC.get(self.fine_label)
+
+
+@dataclass
+class SceneSpec:
+    """A procedural scene: objects (index k = instance id k) and the floor structure.
+
+    ``floor`` holds the floor pieces at y = 0 and any surfaces below it (pit walls and
+    bottom); they carry instance id -1. ``seed`` and ``kind`` record how it was made.
+    """
+
+    objects: list[SceneObject]
+    floor: list[trimesh.Trimesh]
+    kind: str = "custom"
+    seed: int | None = None
+    _compiled: CompiledMeshes | None = field(default=None, init=False, repr=False, compare=False)
+    _static: list | None = field(default=None, init=False, repr=False, compare=False)
+
+    def compiled(self) -> CompiledMeshes:
+        """All meshes in one Embree scene, built on first use and kept (the scene is not edited after)."""
+        if self._compiled is None:
+            parts = [o.mesh for o in self.objects] + list(self.floor)
+            self._compiled = CompiledMeshes.build(parts)
+        return self._compiled
+
+    def object_geometry(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per object (bounding-box min, max, footprint hull), computed once per scene."""
+        if self._static is None:
+            self._static = []
+            for obj in self.objects:
+                vtx = np.asarray(obj.mesh.vertices)
+                self._static.append((vtx.min(axis=0), vtx.max(axis=0), _footprint(obj.mesh)))
+        return self._static
+
+    def is_ground_part(self) -> np.ndarray:
+        """(n_objects + n_floor,) bool: which parts are floor pieces lying on y = 0."""
+        flags = [False] * len(self.objects)
+        flags += [bool(np.all(np.abs(m.vertices[:, 1]) < 1e-9)) for m in self.floor]
+        return np.array(flags, dtype=bool)
+
+
+@dataclass
+class ObjectTruth:
+    """Ground truth of one scene object, seen from one view.
+
+    Whole-object values (from the mesh): ``height_m`` (top, max y), ``min_y_m`` (bottom;
+    negative for stairs going down), ``footprint_m`` (M, 2) [x, z] convex hull of the mesh
+    on the floor, ``centroid_m`` (3,) centre of the mesh's bounding box. Per-view values:
+    ``n_pixels`` (pixels whose ray hits it), ``n_valid`` (of those, pixels with a depth
+    reading), ``visible_height_m`` (90th percentile of the hit points' y, as the pipeline
+    measures height; NaN if unseen) and ``visible_centroid_m`` (mean hit point; NaN if unseen).
+    """
+
+    index: int
+    kind: str
+    height_m: float
+    footprint_m: np.ndarray
+    centroid_m: np.ndarray
+    n_pixels: int
+    n_valid: int = 0
+    min_y_m: float = 0.0
+    visible_height_m: float = math.nan
+    visible_centroid_m: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    fine_label: str | None = None
+    semantic: str | None = None
+
+
+@dataclass
+class RenderedFrame:
+    """One rendered depth frame and its exact ground truth (all (H, W) arrays share the rays).
+
+    ``depth``: float32 metres, NaN = no reading (sensor model applied when noise is on).
+    ``depth_exact``: float32 noise-free planar depth of every hit, NaN = the ray hit nothing
+    (no range limit). ``ground_mask``: the ray hits the floor plane y = 0. ``hole_mask``: the
+    ray hits the floor structure or stairs going down below y = 0 (pit walls and bottom,
+    lower floor, treads). ``instance``:
+    int32, k = ``scene.objects[k]``, -1 = floor structure or nothing. The masks describe the
+    geometry: a pixel keeps its truth even when the sensor dropped its reading (see ``valid``).
+    """
+
+    depth: np.ndarray
+    depth_exact: np.ndarray
+    ground_mask: np.ndarray
+    hole_mask: np.ndarray
+    instance: np.ndarray
+    objects: list[ObjectTruth]
+    pose: Pose
+    camera: Camera
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(H, W) bool: pixels with a depth reading."""
+        return np.isfinite(self.depth)
+
+    @property
+    def points_ground(self) -> np.ndarray:
+        """(H, W, 3) float32 exact hit points in the ground frame (NaN = no hit), from ``depth_exact``."""
+        return self.pose.to_ground(self.camera.backproject(self.depth_exact))
+
+
+# --------------------------------------------------------------------------- building scenes
+
+
+def _footprint(mesh: trimesh.Trimesh) -> np.ndarray:
+    xz = np.asarray(mesh.vertices)[:, [0, 2]]
+    try:
+        hull = ConvexHull(xz)
+    except Exception:  # degenerate (flat) mesh: its bounding rectangle
+        lo, hi = xz.min(axis=0), xz.max(axis=0)
+        return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    return xz[hull.vertices]
+
+
+def _room(rng: np.random.Generator, min_back_m: float = 0.0) -> tuple[list[SceneObject], tuple]:
+    """Walls of a rectangular room around the camera; returns them and the floor extent.
+
+    ``min_back_m``: the back wall stands at least this far ahead (so a pit fits in front of it).
+    """
+    # room 3.5-6 m wide and its back wall 4.2-6 m ahead: ordinary living-room sizes; some
+    # scenes put the back wall beyond the Kinect's 4.5 m range on purpose
+    width = rng.uniform(3.5, 6.0)
+    x_left = -rng.uniform(0.35, 0.65) * width
+    x_right = x_left + width
+    z_back = max(rng.uniform(4.2, 6.0), min_back_m)
+    z_front = -1.0
+    walls = [
+        prim.box_between((x_left - _WALL_T_M, 0.0, z_front), (x_left, _WALL_H_M, z_back + _WALL_T_M)),
+        prim.box_between((x_right, 0.0, z_front), (x_right + _WALL_T_M, _WALL_H_M, z_back + _WALL_T_M)),
+    ]
+    walls.append(prim.box_between((x_left, 0.0, z_back), (x_right, _WALL_H_M, z_back + _WALL_T_M)))
+    objs = [SceneObject(w, "wall") for w in walls]
+    return objs, (x_left, x_right, z_front, z_back)
+
+
+# Furniture-size boxes (width, height, depth ranges, m) standing in for classes until the
+# procedural furniture of semsynth.shapes is placed; ranges from Neufert, Architects' Data
+# (dining table 0.72-0.76 m high, chair seat 0.40-0.48 m, dresser 0.8-1.2 m, bed 0.4-0.6 m).
+_BOX_TYPES: dict[str, tuple[tuple[float, float], tuple[float, float], tuple[float, float]]] = {
+    "table": ((0.8, 1.6), (0.70, 0.78), (0.6, 0.9)),
+    "night_stand": ((0.4, 0.55), (0.45, 0.65), (0.35, 0.5)),
+    "dresser": ((0.8, 1.4), (0.8, 1.2), (0.4, 0.6)),
+    "bed": ((0.9, 1.6), (0.4, 0.6), (1.9, 2.1)),
+    "bench": ((1.0, 1.6), (0.40, 0.48), (0.3, 0.45)),
+    "wardrobe": ((0.8, 1.2), (1.6, 2.0), (0.5, 0.6)),
+}
+# Upright cylinders: radius, height (m): stools, bins, round side tables, pedestals (assumed).
+_CYL_RADIUS_M, _CYL_HEIGHT_M = (0.15, 0.4), (0.3, 1.0)
+
+
+class _Placer:
+    """Keeps objects apart by bounding circles on the floor and inside the camera's view."""
+
+    def __init__(self, rng: np.random.Generator, extent: tuple, margin_m: float = 0.25):
+        self.rng = rng
+        self.extent = extent
+        self.margin = margin_m
+        self.taken: list[tuple[float, float, float]] = []
+
+    def reserve(self, x: float, z: float, r: float) -> None:
+        self.taken.append((x, z, r))
+
+    def find(self, radius: float, z_range: tuple[float, float] = (1.3, 3.7), tries: int = 60):
+        x0, x1, _, z_back = self.extent
+        for _ in range(tries):
+            z = self.rng.uniform(*z_range)
+            half = max(0.0, _VIEW_SLOPE * z - radius)
+            x = self.rng.uniform(-half, half)
+            if x - radius < x0 + self.margin or x + radius > x1 - self.margin or z + radius > z_back - 0.1:
+                continue
+            if all(math.hypot(x - a, z - b) > radius + r + self.margin for a, b, r in self.taken):
+                self.reserve(x, z, radius)
+                return x, z
+        return None
+
+
+def _random_furniture(rng: np.random.Generator, placer: _Placer) -> SceneObject | None:
+    """One box or cylinder of furniture size, placed free of the others (None if no room)."""
+    if rng.random() < 0.3:
+        r = rng.uniform(*_CYL_RADIUS_M)
+        h = rng.uniform(*_CYL_HEIGHT_M)
+        spot = placer.find(r)
+        if spot is None:
+            return None
+        return SceneObject(prim.cylinder(r, h, spot[0], spot[1]), "cylinder")
+    name = list(_BOX_TYPES)[rng.integers(len(_BOX_TYPES))]
+    (w0, w1), (h0, h1), (d0, d1) = _BOX_TYPES[name]
+    size = (rng.uniform(w0, w1), rng.uniform(h0, h1), rng.uniform(d0, d1))
+    radius = 0.5 * math.hypot(size[0], size[2])
+    spot = placer.find(radius)
+    if spot is None:
+        return None
+    yaw = rng.uniform(-math.pi / 4, math.pi / 4)
+    return SceneObject(prim.box(size, spot[0], spot[1], yaw), "box", fine_label=None)
+
+
+def _stairs_params(rng: np.random.Generator, n_range: tuple[int, int]) -> tuple[int, float, float, float]:
+    n = int(rng.integers(n_range[0], n_range[1] + 1))
+    # flight width 0.8-1.4 m: residential minimum 0.9 m (IRC R311.7.1) to a wide public flight
+    return n, rng.uniform(*_RISE_M), rng.uniform(*_TREAD_M), rng.uniform(0.8, 1.4)
+
+
+def make_scene(seed: int, kind: str = "room", furniture: bool = False, n_objects: int | None = None) -> SceneSpec:
+    """A procedural indoor scene of the given ``kind``, the same for the same seed.
+
+    * "room": floor, walls, 2-5 furniture-size boxes and cylinders (``n_objects`` to fix it);
+    * "stairs_up": a room with a straight flight going up ahead, plus 0-2 objects;
+    * "stairs_down": a room with a stairwell ahead (a pit with steps going down), plus 0-2 objects;
+    * "hole": a room with a rectangular drop 0.3-1.2 m deep ahead, plus 0-2 objects;
+    * "empty": a floor only;
+    * "no_ground": a wall filling the view 0.9-1.3 m ahead and no floor at all.
+
+    ``furniture`` is reserved for the procedural furniture of ``semsynth.shapes``.
+    """
+    if kind not in SCENE_KINDS:
+        raise ValueError(f"unknown scene kind {kind!r} (known: {', '.join(SCENE_KINDS)})")
+    rng = np.random.default_rng(seed)
+    big = (-10.0, 10.0, -2.0, 12.0)
+    if kind == "empty":
+        return SceneSpec(objects=[], floor=prim.floor_with_hole(big, None), kind=kind, seed=seed)
+    if kind == "no_ground":
+        z = rng.uniform(0.9, 1.3)
+        wall = prim.box_between((-20.0, -20.0, z), (20.0, 20.0, z + _WALL_T_M))
+        return SceneSpec(objects=[SceneObject(wall, "wall")], floor=[], kind=kind, seed=seed)
+
+    hole = None
+    below: list[trimesh.Trimesh] = []
+    extra: list[SceneObject] = []
+    reserved: list[tuple[float, float, float]] = []
+    min_back = 0.0
+    if kind == "stairs_up":
+        n, rise, tread, width = _stairs_params(rng, (3, 8))
+        z0 = rng.uniform(1.6, 2.6)
+        x = rng.uniform(-0.3, 0.3)
+        mesh = prim.stairs_up(n, rise, tread, width, x, z0)
+        extra.append(SceneObject(mesh, "stairs_up", fine_label="stairs"))
+        reserved.append((x, z0 + n * tread / 2, 0.5 * math.hypot(width, n * tread)))
+        min_back = z0 + n * tread + 0.2
+    elif kind in ("stairs_down", "hole"):
+        if kind == "stairs_down":
+            n, rise, tread, width = _stairs_params(rng, (4, 10))
+            depth = n * rise
+            length = n * tread + rng.uniform(0.3, 1.0)  # a landing at the bottom
+            # the edge 1.0-1.8 m ahead: from farther the treads hide behind it (they fall
+            # away about as fast as the camera's rays do)
+            z0 = rng.uniform(1.0, 1.8)
+        else:
+            # drop 0.3-1.2 m: from a sunken floor to a loading dock or a basement opening (assumed)
+            depth = rng.uniform(0.3, 1.2)
+            width = rng.uniform(0.8, 2.0)
+            length = rng.uniform(0.8, 2.0)
+            z0 = rng.uniform(1.4, 2.4)
+        x = rng.uniform(-0.3, 0.3)
+        hole = (x - width / 2, x + width / 2, z0, z0 + length)
+        below = prim.pit(hole, depth)
+        if kind == "stairs_down":
+            mesh = prim.stairs_down(n, rise, tread, width, x, z0)
+            extra.append(SceneObject(mesh, "stairs_down", fine_label="stairs"))
+        reserved.append((x, z0 + length / 2, 0.5 * math.hypot(width, length)))
+        min_back = z0 + length + 0.3
+    objects, extent = _room(rng, min_back)
+    objects += extra
+    placer = _Placer(rng, extent)
+    for spot in reserved:
+        placer.reserve(*spot)
+    if kind == "room":
+        count = int(rng.integers(2, 6)) if n_objects is None else int(n_objects)
+    else:
+        count = int(rng.integers(0, 3)) if n_objects is None else int(n_objects)
+    for _ in range(count):
+        obj = _random_furniture(rng, placer)
+        if obj is not None:
+            objects.append(obj)
+    floor = prim.floor_with_hole(extent, hole) + below
+    return SceneSpec(objects=objects, floor=floor, kind=kind, seed=seed)
+
+
+# --------------------------------------------------------------------------- the demo scene
+
+# The camera the demo renders from: a Kinect v1 on a chest / head mount at 1.2 m, pitched
+# 15 deg down (the brief for `semsynth demo`; the paper's user wears the sensor at chest height).
+DEMO_POSE = Pose(height_m=1.2, pitch_deg=15.0, roll_deg=0.0)
+
+
+def _chair_like(x: float, z: float, yaw: float) -> trimesh.Trimesh:
+    """Four legs, a seat at 0.45 m and a back to 0.9 m (Neufert: seat 0.40-0.48 m, back top 0.8-0.9 m)."""
+    seat, leg, back = 0.45, 0.04, 0.04
+    parts = [prim.box_between((-0.22, 0.42, -0.22), (0.22, seat, 0.22))]
+    for sx in (-1, 1):
+        for sz in (-1, 1):
+            cx, cz = sx * (0.22 - leg / 2), sz * (0.22 - leg / 2)
+            parts.append(prim.box_between((cx - leg / 2, 0.0, cz - leg / 2), (cx + leg / 2, 0.42, cz + leg / 2)))
+    parts.append(prim.box_between((-0.22, seat, 0.22 - back), (0.22, 0.90, 0.22)))
+    return prim.place(trimesh.util.concatenate(parts), x, z, yaw)
+
+
+def _table_like(x: float, z: float, yaw: float, size=(1.0, 0.74, 0.6)) -> trimesh.Trimesh:
+    """A 4 cm top on four 5 cm legs (dining table height 0.74 m, Neufert)."""
+    w, h, d = size
+    top, leg = 0.04, 0.05
+    parts = [prim.box_between((-w / 2, h - top, -d / 2), (w / 2, h, d / 2))]
+    for sx in (-1, 1):
+        for sz in (-1, 1):
+            cx, cz = sx * (w / 2 - 0.05), sz * (d / 2 - 0.05)
+            parts.append(prim.box_between((cx - leg / 2, 0.0, cz - leg / 2), (cx + leg / 2, h - top, cz + leg / 2)))
+    return prim.place(trimesh.util.concatenate(parts), x, z, yaw)
+
+
+def demo_scene() -> SceneSpec:
+    """The fixed scene of `semsynth demo`: a chair, a table, a dresser and a flight of stairs up.
+
+    Everything lies 1.6-4.0 m ahead, inside both the paper's 0.8-4.0 m view field and the
+    image of a kinect1 camera at :data:`DEMO_POSE`; a wall on the left and one behind.
+    """
+    objects = [
+        SceneObject(_chair_like(-0.55, 2.0, math.radians(25)), "chair", fine_label="chair"),
+        SceneObject(_table_like(0.55, 2.45, math.radians(-10)), "table", fine_label="table"),
+        SceneObject(prim.box((1.0, 0.9, 0.45), -1.05, 3.35, math.radians(15)), "dresser", fine_label="dresser"),
+        SceneObject(prim.stairs_up(4, 0.17, 0.28, 0.9, 1.0, 2.8, 0.0), "stairs_up", fine_label="stairs"),
+        SceneObject(prim.box_between((-2.1, 0.0, -1.0), (-2.0, _WALL_H_M, 4.4)), "wall"),
+        SceneObject(prim.box_between((-2.1, 0.0, 4.3), (2.5, _WALL_H_M, 4.4)), "wall"),
+    ]
+    floor = prim.floor_with_hole((-2.0, 2.5, -1.0, 4.3), None)
+    return SceneSpec(objects=objects, floor=floor, kind="demo", seed=None)
+
+
+# --------------------------------------------------------------------------- rendering
+
+
+def _object_truth(scene: SceneSpec, hits, camera: Camera, pose: Pose, instance: np.ndarray,
+                  valid: np.ndarray) -> list[ObjectTruth]:
+    """Per-object truth; the visible values come from the object's own hit pixels."""
+    n_obj = len(scene.objects)
+    flat = instance.ravel()
+    sel = np.flatnonzero(flat >= 0)
+    labels = flat[sel]
+    counts = np.bincount(labels, minlength=n_obj)
+    n_valid = np.bincount(labels, weights=valid.ravel()[sel], minlength=n_obj)
+    # group the object pixels by instance (a stable radix sort on int16 labels)
+    order = sel[np.argsort(labels.astype(np.int16 if n_obj < 32000 else np.int32), kind="stable")]
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    out = []
+    rot = pose.rotation()
+    depth_flat = hits.depth.ravel()
+    for k, (obj, (lo, hi, hull)) in enumerate(zip(scene.objects, scene.object_geometry(), strict=True)):
+        n = int(counts[k])
+        vis_h, vis_c = math.nan, np.full(3, np.nan)
+        if n:
+            idx = order[starts[k]: starts[k + 1]]
+            ii, jj = np.divmod(idx, camera.width)
+            t = depth_flat[idx].astype(np.float64)
+            uu, vv = (jj - camera.cx) / camera.fx, (ii - camera.cy) / camera.fy
+            # ground-frame coordinate a = (R (u t, v t, t))_a; mean of each, 90th percentile of y
+            y = pose.height_m + t * (rot[1, 0] * uu + rot[1, 1] * vv + rot[1, 2])
+            vis_h = float(np.percentile(y, 90))
+            tu, tv, tt = (t * uu).mean(), (t * vv).mean(), t.mean()
+            vis_c = rot @ np.array([tu, tv, tt]) + np.array([0.0, pose.height_m, 0.0])
+        out.append(ObjectTruth(
+            index=k, kind=obj.kind, height_m=float(hi[1]), footprint_m=hull.copy(),
+            centroid_m=(lo + hi) / 2.0, n_pixels=n, n_valid=int(n_valid[k]),
+            min_y_m=float(lo[1]), visible_height_m=vis_h, visible_centroid_m=vis_c,
+            fine_label=obj.fine_label, semantic=obj.semantic,
+        ))
+    return out
+
+
+def render(scene: SceneSpec, camera: Camera, pose: Pose, noise: bool = True, seed: int = 0,
+           quantized: bool | None = None, sensor: KinectNoise | None = None,
+           range_limits: bool = True) -> RenderedFrame:
+    """Ray-cast one depth frame of ``scene`` and its ground truth.
+
+    ``noise``: apply the Kinect v1 model (axial noise, shadows, edge and random dropout).
+    ``quantized``: round to the sensor's millimetre step; None = only when ``noise``.
+    ``range_limits``: no reading outside the sensor range (0.5-4.5 m), noisy or not.
+    ``seed`` drives the noise only; the same inputs give the same frame.
+    """
+    sensor = sensor or KinectNoise()
+    hits = cast(scene.compiled(), camera, pose)
+    n_obj = len(scene.objects)
+    exact = hits.depth
+    if noise:
+        depth, _ = kinect_noise(exact, camera, np.random.default_rng(seed), sensor, hits.cos_incidence)
+    else:
+        depth = exact.copy()
+    if quantized if quantized is not None else noise:
+        depth = quantize(depth, sensor.quantum_m)
+    if range_limits:
+        depth = apply_range(depth, sensor)
+    # per-part flags with a trailing entry for "no hit" (owner -1 picks it)
+    ground = np.append(scene.is_ground_part(), False).take(hits.owner)
+    is_object = np.append(np.arange(len(scene.is_ground_part())) < n_obj, False).take(hits.owner)
+    # holes: floor structure (pit walls and bottom) or stairs going down, seen below y = 0;
+    # other objects reaching below the floor (the no_ground wall) are not holes
+    sinks = np.append([o.kind == "stairs_down" for o in scene.objects] + [True] * len(scene.floor), False)
+    with np.errstate(invalid="ignore"):
+        # 0.1 mm below the floor: well above float32 rounding of y (~1e-6 m at these depths)
+        hole = sinks.take(hits.owner) & (hits.height < -1e-4)
+    instance = np.where(is_object, hits.owner, -1).astype(np.int32)
+    depth32 = depth.astype(np.float32, copy=False)
+    objects = _object_truth(scene, hits, camera, pose, instance, np.isfinite(depth32))
+    return RenderedFrame(
+        depth=depth32, depth_exact=exact, ground_mask=ground, hole_mask=hole,
+        instance=instance, objects=objects, pose=pose, camera=camera,
+    )
