@@ -58,59 +58,53 @@ def accuracy(correct: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class PinGrid:
-    """The pin centres of a device and a fast "which pins are under the finger" lookup.
+    """The pins of a device and which of them are under the finger, by the finger model's rule.
 
-    Pins sit on a regular grid (``pin_xy_mm``: x = x0 + col * pitch, y = y0 + row * pitch), so
-    the pins near a point are found by arithmetic, then checked exactly against their centres.
+    The rule is :mod:`semsynth.touch`'s: the finger centre snaps to the pin whose cell holds it
+    (``floor(x / pitch)``, ``floor(y / pitch)``) and the patch is the block of pins around that
+    pin inside ``patch_mm / 2`` (``FingerModel.patch_mask``). Using the same rule as the percept
+    keeps "touched the target" consistent with what the finger felt.
     """
 
-    xy: np.ndarray  # (rows, cols, 2) pin centres, mm
     active: np.ndarray  # (rows, cols) bool
     pitch_mm: float
-    x0: float
-    y0: float
+    offsets: np.ndarray  # (K, 2) int (drow, dcol) of the patch pins
 
     @staticmethod
-    def from_spec(spec) -> PinGrid:
-        xy = np.asarray(spec.pin_xy_mm(), dtype=np.float64)
-        active = np.asarray(spec.active_mask(), dtype=bool)
-        return PinGrid.from_arrays(xy, active, float(spec.pitch_mm))
+    def from_spec(spec, finger) -> PinGrid:
+        return PinGrid.from_arrays(np.asarray(spec.active_mask(), dtype=bool), float(spec.pitch_mm), finger)
 
     @staticmethod
-    def from_arrays(xy: np.ndarray, active: np.ndarray, pitch_mm: float) -> PinGrid:
-        rows, cols = active.shape
-        x0, y0 = float(xy[0, 0, 0]), float(xy[0, 0, 1])
-        gx = x0 + np.arange(cols)[None, :] * pitch_mm
-        gy = y0 + np.arange(rows)[:, None] * pitch_mm
-        if not (np.allclose(xy[..., 0], gx, atol=1e-6) and np.allclose(xy[..., 1], gy, atol=1e-6)):
-            raise ValueError("pin centres are not on a regular grid of the given pitch")
-        return PinGrid(xy=xy, active=active, pitch_mm=pitch_mm, x0=x0, y0=y0)
+    def from_arrays(active: np.ndarray, pitch_mm: float, finger) -> PinGrid:
+        off = np.asarray(finger.offsets(pitch_mm), dtype=np.int64)
+        keep = np.asarray(finger.patch_mask(pitch_mm), dtype=bool).ravel()
+        return PinGrid(active=np.asarray(active, dtype=bool), pitch_mm=float(pitch_mm), offsets=off[keep])
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.active.shape  # type: ignore[return-value]
 
-    def under(self, x_mm: np.ndarray, y_mm: np.ndarray, radius_mm: float) -> tuple[np.ndarray, np.ndarray]:
-        """(sample index, flat pin index) of every active pin within ``radius_mm`` of each sample."""
-        x = np.asarray(x_mm, dtype=np.float64)
-        y = np.asarray(y_mm, dtype=np.float64)
+    def centre_mm(self, rc: np.ndarray) -> np.ndarray:
+        rc = np.asarray(rc, dtype=np.float64)
+        return np.stack([(rc[..., 1] + 0.5) * self.pitch_mm, (rc[..., 0] + 0.5) * self.pitch_mm], axis=-1)
+
+    def block(self, x_mm: np.ndarray, y_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, K) flat pin indices under each sample and (N, K) bool: the pin exists and is active."""
         rows, cols = self.shape
-        k = int(math.ceil(radius_mm / self.pitch_mm)) + 1
-        off = np.arange(-k, k + 1)
-        dr, dc = np.meshgrid(off, off, indexing="ij")
-        dr, dc = dr.ravel(), dc.ravel()
-        r0 = np.rint((y - self.y0) / self.pitch_mm).astype(np.int64)
-        c0 = np.rint((x - self.x0) / self.pitch_mm).astype(np.int64)
-        r = r0[:, None] + dr[None, :]
-        c = c0[:, None] + dc[None, :]
+        r0 = np.floor(np.asarray(y_mm, dtype=np.float64) / self.pitch_mm).astype(np.int64)
+        c0 = np.floor(np.asarray(x_mm, dtype=np.float64) / self.pitch_mm).astype(np.int64)
+        r = r0[:, None] + self.offsets[None, :, 0]
+        c = c0[:, None] + self.offsets[None, :, 1]
         ok = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
         rr, cc = np.where(ok, r, 0), np.where(ok, c, 0)
-        px = self.x0 + cc * self.pitch_mm
-        py = self.y0 + rr * self.pitch_mm
-        ok &= (px - x[:, None]) ** 2 + (py - y[:, None]) ** 2 <= radius_mm**2
         ok &= self.active[rr, cc]
+        return rr * cols + cc, ok
+
+    def under(self, x_mm: np.ndarray, y_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(sample index, flat pin index) of every active pin under the finger at each sample."""
+        idx, ok = self.block(x_mm, y_mm)
         si, sj = np.nonzero(ok)
-        return si, rr[si, sj] * cols + cc[si, sj]
+        return si, idx[si, sj]
 
 
 def path_length_mm(x: np.ndarray, y: np.ndarray, contact: np.ndarray) -> float:
@@ -123,11 +117,11 @@ def path_length_mm(x: np.ndarray, y: np.ndarray, contact: np.ndarray) -> float:
 
 
 def coverage_and_revisits(grid: PinGrid, x: np.ndarray, y: np.ndarray, contact: np.ndarray,
-                          radius_mm: float) -> tuple[float, int, np.ndarray]:
+                          cell_mm: float) -> tuple[float, int, np.ndarray]:
     """Share of active pins that were ever under the finger, and the number of revisits.
 
-    A revisit is the finger entering, in contact, a cell of a grid whose cells are one patch
-    diameter wide that it had already been in and left: the count of "going back" that
+    A revisit is the finger entering, in contact, a cell of a grid whose cells are ``cell_mm``
+    wide (one patch diameter in replay) that it had already been in and left: the count of "going back" that
     exploration-strategy studies report (coverage grows, revisits cost time).
     Returns (coverage, revisits, touched) with ``touched`` the (rows, cols) bool map.
     """
@@ -135,12 +129,12 @@ def coverage_and_revisits(grid: PinGrid, x: np.ndarray, y: np.ndarray, contact: 
     touched = np.zeros(rows * cols, dtype=bool)
     xs, ys = x[contact], y[contact]
     if len(xs):
-        _, pins = grid.under(xs, ys, radius_mm)
+        _, pins = grid.under(xs, ys)
         touched[pins] = True
     touched = touched.reshape(rows, cols)
     n_active = int(grid.active.sum())
     cov = float(touched.sum() / n_active) if n_active else 0.0
-    return cov, revisit_count(x, y, contact, 2.0 * radius_mm), touched
+    return cov, revisit_count(x, y, contact, cell_mm), touched
 
 
 def revisit_count(x: np.ndarray, y: np.ndarray, contact: np.ndarray, cell_mm: float) -> int:
@@ -158,16 +152,23 @@ def revisit_count(x: np.ndarray, y: np.ndarray, contact: np.ndarray, cell_mm: fl
     return int(len(visits) - len(first))
 
 
-def first_contact_time(grid: PinGrid, t: np.ndarray, x: np.ndarray, y: np.ndarray, contact: np.ndarray,
-                       target_pins: np.ndarray, radius_mm: float) -> float | None:
-    """Time of the first sample in contact with a target pin under the patch, or None."""
-    if len(target_pins) == 0 or not np.any(contact):
-        return None
+def target_contact(grid: PinGrid, x: np.ndarray, y: np.ndarray, contact: np.ndarray,
+                   target_pins: np.ndarray) -> np.ndarray:
+    """(N,) bool: the finger is down and at least one target pin is under its patch."""
+    rows, cols = grid.shape
+    tmap = np.zeros(rows * cols, dtype=bool)
     tp = np.asarray(target_pins, dtype=np.int64).reshape(-1, 2)
-    pxy = grid.xy[tp[:, 0], tp[:, 1]]  # (L, 2)
-    d2 = (x[:, None] - pxy[None, :, 0]) ** 2 + (y[:, None] - pxy[None, :, 1]) ** 2
-    hit = contact & np.any(d2 <= radius_mm**2, axis=1)
-    i = np.flatnonzero(hit)
+    if len(tp) == 0 or len(x) == 0:
+        return np.zeros(len(x), dtype=bool)
+    tmap[tp[:, 0] * cols + tp[:, 1]] = True
+    idx, ok = grid.block(x, y)
+    return np.asarray(contact, dtype=bool) & np.any(tmap[idx] & ok, axis=1)
+
+
+def first_contact_time(grid: PinGrid, t: np.ndarray, x: np.ndarray, y: np.ndarray, contact: np.ndarray,
+                       target_pins: np.ndarray) -> float | None:
+    """Time of the first sample with a target pin under the finger, or None."""
+    i = np.flatnonzero(target_contact(grid, x, y, contact, target_pins))
     return float(t[i[0]]) if len(i) else None
 
 

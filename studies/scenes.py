@@ -109,8 +109,17 @@ def build_scene(spec, label_set, trial: TrialSpec, pool: tuple[str, ...]) -> Sce
         act_rows = np.flatnonzero(active.any(axis=1))
         y = (act_rows[-1] + 0.5) * p - START_INSET_MM
         start = (cols * p / 2.0, float(y))
-    return Scene(frame=spec.apply_faults(frame) if hasattr(spec, "apply_faults") else frame,
-                 objects=objects, start_xy_mm=(float(start[0]), float(start[1])))
+    return Scene(frame=device_frame(frame, spec), objects=objects, start_xy_mm=(float(start[0]), float(start[1])))
+
+
+def device_frame(frame: np.ndarray, spec) -> np.ndarray:
+    """The pipeline-level frame as this device shows it: levels quantised by the device package's
+    documented policy (semsynth.device.fit: outlines on binary devices) when it has fewer than 6."""
+    if spec.n_levels < 6:
+        from semsynth.device.fit import quantise
+
+        frame = quantise(frame, spec.n_levels)
+    return np.asarray(frame, dtype=np.int8)
 
 
 def target_object(objects: list[dict[str, Any]], trial_target: str) -> dict[str, Any] | None:

@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from semsynth.device import load_device
 from semsynth.errors import InputError
+from semsynth.touch import FingerModel, feel
 from studies.compare import compare_label_sets, pair_trials
 from studies.metrics import (
     NO_ANSWER,
@@ -22,10 +24,8 @@ from studies.metrics import (
 )
 
 
-def grid(rows=10, cols=10, pitch=3.0):
-    c, r = np.meshgrid(np.arange(cols), np.arange(rows))
-    xy = np.stack([(c + 0.5) * pitch, (r + 0.5) * pitch], axis=-1)
-    return PinGrid.from_arrays(xy, np.ones((rows, cols), bool), pitch)
+def grid(rows=10, cols=10, pitch=3.0, patch=10.0):
+    return PinGrid.from_arrays(np.ones((rows, cols), bool), pitch, FingerModel(patch_mm=patch))
 
 
 def test_information_transfer_hand_cases():
@@ -53,26 +53,36 @@ def test_path_length_counts_only_contact_segments():
     assert path_length_mm(x, y, np.array([1, 1, 0, 1, 1], bool)) == pytest.approx(3.0 + 4.0)
 
 
-def test_under_matches_brute_force():
-    g = grid(12, 15, 2.5)
+def test_under_matches_the_finger_model():
+    """The pins PinGrid puts under the finger are the pins feel() reports in the percept."""
+    spec = load_device("basisr")
+    finger = FingerModel()
+    g = PinGrid.from_spec(spec, finger)
     rng = np.random.default_rng(1)
-    x, y = rng.uniform(-3, 40, 50), rng.uniform(-3, 33, 50)
-    si, pin = g.under(x, y, 5.0)
-    got = set(zip(si.tolist(), pin.tolist(), strict=True))
-    flat = g.xy.reshape(-1, 2)
-    want = {(i, j) for i in range(50) for j in range(len(flat))
-            if (flat[j, 0] - x[i]) ** 2 + (flat[j, 1] - y[i]) ** 2 <= 25.0}
-    assert got == want
+    x, y = rng.uniform(-5, spec.width_mm + 5, 40), rng.uniform(-5, spec.depth_mm + 5, 40)
+    levels = np.ones((spec.rows, spec.cols), np.int8)
+    si, pin = g.under(x, y)
+    assert len(si) > 0
+    for i in range(40):
+        p = feel(finger, spec, levels, x[i], y[i])
+        r0, c0 = p.centre
+        want = set()
+        for (dr, dc), m in zip(finger.offsets(spec.pitch_mm), p.mask.ravel(), strict=True):
+            if m:
+                want.add((r0 + dr) * spec.cols + (c0 + dc))
+        assert set(pin[si == i].tolist()) == want
 
 
 def test_coverage_and_revisits():
-    g = grid(10, 10, 3.0)  # 30 x 30 mm
-    # one sample at a pin centre with a 1 mm radius touches exactly that pin
-    cov, rev, touched = coverage_and_revisits(g, np.array([4.5]), np.array([4.5]), np.array([True]), 1.0)
+    g = grid(10, 10, 3.0, patch=1.0)  # 30 x 30 mm; a 1 mm patch touches one pin
+    cov, rev, touched = coverage_and_revisits(g, np.array([4.0]), np.array([5.0]), np.array([True]), 10.0)
     assert cov == pytest.approx(0.01) and touched[1, 1] and touched.sum() == 1 and rev == 0
-    # no contact: nothing covered
-    cov, _, _ = coverage_and_revisits(g, np.array([4.5]), np.array([4.5]), np.array([False]), 1.0)
+    cov, _, _ = coverage_and_revisits(g, np.array([4.5]), np.array([4.5]), np.array([False]), 10.0)
     assert cov == 0.0
+    g10 = grid(10, 10, 3.0, patch=10.0)
+    # 10 mm patch at 3 mm pitch: the corners of the 3 x 3 block lie 4.24 mm from its centre, inside 5 mm
+    cov, _, touched = coverage_and_revisits(g10, np.array([15.0]), np.array([15.0]), np.array([True]), 10.0)
+    assert touched.sum() == 9 and touched[4:7, 4:7].all()
     # cells of 10 mm: A -> B -> A is one revisit, A -> B -> A -> B two
     x = np.array([1.0, 2.0, 15.0, 16.0, 3.0, 15.0])
     y = np.zeros(6) + 1
@@ -83,17 +93,17 @@ def test_coverage_and_revisits():
 
 
 def test_first_contact_time():
-    g = grid()
+    g = grid()  # 10 mm patch, 3 mm pitch: the 3 x 3 block around the pin under the finger
     t = np.arange(5) / 10
-    x = np.array([0.0, 10.0, 20.0, 25.5, 25.5])
+    x = np.array([0.0, 10.0, 20.0, 25.5, 25.5])  # pin columns 0, 3, 6, 8, 8
     y = np.full(5, 25.5)
-    target = np.array([[8, 8]])  # centre at (25.5, 25.5)
+    target = np.array([[8, 8]])
     c = np.ones(5, bool)
-    assert first_contact_time(g, t, x, y, c, target, 5.0) == pytest.approx(0.3)  # (20, 25.5) is 5.5 mm off
-    assert first_contact_time(g, t, x, y, c, target, 6.0) == pytest.approx(0.2)
+    assert first_contact_time(g, t, x, y, c, target) == pytest.approx(0.3)  # column 6 is 2 away
+    assert first_contact_time(g, t, x, y, c, np.array([[8, 7]])) == pytest.approx(0.2)
     c[3] = False
-    assert first_contact_time(g, t, x, y, c, target, 5.0) == pytest.approx(0.4)
-    assert first_contact_time(g, t, x, y, np.zeros(5, bool), target, 5.0) is None
+    assert first_contact_time(g, t, x, y, c, target) == pytest.approx(0.4)
+    assert first_contact_time(g, t, x, y, np.zeros(5, bool), target) is None
 
 
 def test_bootstrap_ci_brackets_the_mean_and_clusters_widen_it():

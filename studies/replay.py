@@ -1,0 +1,240 @@
+"""Offline replay: what the finger felt at every logged sample, and the study's metrics.
+
+Replay rebuilds each trial's display from the logged frame through the device model
+(:class:`semsynth.device.display.PinDisplay`: the display is lowered between trials and the
+trial's frame is sent at ``display_t0_s``, so on a slow device the first seconds of a trial
+meet pins still moving, row by row where the device draws that way) and reads it through the
+finger model (:func:`semsynth.touch.feel_batch`). Per trial, that is one vectorised call for
+all samples after the refresh and one per sample during it: no per-sample Python loop in the
+common case (benchmarks/replay.py: 18 M samples).
+
+Answers are scored again from the logged scene objects, not copied from the log, so a replay
+checks the live scoring; both are kept (``correct`` and ``correct_logged``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from semsynth.device import DeviceSpec, load_device
+from semsynth.device.display import PinDisplay
+from semsynth.touch import FingerModel, feel_batch
+
+from .log import SessionLog, TrialRecord
+from .metrics import (
+    PinGrid,
+    accuracy,
+    confusion_matrix,
+    coverage_and_revisits,
+    information_transfer_bits,
+    path_length_mm,
+    target_contact,
+)
+from .scenes import score_answer, target_object
+
+
+@dataclass
+class Felt:
+    """What the finger felt, sample by sample, in one trial."""
+
+    levels: np.ndarray  # (N, k, k) int8 percept (-1: no pin under that part of the patch)
+    moving: np.ndarray  # (N,) bool: a moving pin under the finger
+    refreshing: np.ndarray  # (N,) bool: the display was drawing
+    forbidden: np.ndarray  # (N,) bool: in contact while a device that must not be touched was drawing
+
+
+@dataclass
+class ReplayContext:
+    """Device, finger and pin geometry for one (device, finger) pair, built once and reused."""
+
+    spec: DeviceSpec
+    finger: FingerModel
+    grid: PinGrid
+    active: np.ndarray
+
+    @staticmethod
+    def build(device: str | DeviceSpec, finger: dict[str, Any] | FingerModel | None) -> ReplayContext:
+        spec = load_device(device)
+        fm = finger if isinstance(finger, FingerModel) else FingerModel(**(finger or {}))
+        return ReplayContext(spec, fm, PinGrid.from_spec(spec, fm), np.asarray(spec.active_mask(), bool))
+
+
+@dataclass
+class ReplayResult:
+    rows: list[dict[str, Any]] = field(default_factory=list)  # one per trial
+    felt: dict[tuple[str, str, int], Felt] = field(default_factory=dict)  # kept when asked
+    problems: list[str] = field(default_factory=list)
+
+
+def felt_in_trial(ctx: ReplayContext, rec: TrialRecord) -> Felt:
+    spec, finger = ctx.spec, ctx.finger
+    n = len(rec.t)
+    k = finger.patch_size(spec.pitch_mm)
+    disp = PinDisplay(spec)
+    t0 = float(rec.display_t0_s)
+    disp.show(rec.frame, t0)
+    levels = np.empty((n, k, k), dtype=np.int8)
+    moving = np.zeros(n, dtype=bool)
+    refreshing = np.zeros(n, dtype=bool)
+    forbidden = np.zeros(n, dtype=bool)
+    settled = rec.t >= disp.refresh_done_at() if spec.refresh_s > 0 else np.ones(n, dtype=bool)
+    if settled.any():
+        final = disp.state(disp.refresh_done_at() + 1.0)
+        levels[settled] = feel_batch(finger, spec, final.levels, rec.x_mm[settled], rec.y_mm[settled])
+    for i in np.flatnonzero(~settled):
+        # during a refresh the pins change with every sample: one state and one percept each
+        st = disp.state(float(rec.t[i]))
+        xs, ys = rec.x_mm[i:i + 1], rec.y_mm[i:i + 1]
+        levels[i] = feel_batch(finger, spec, st.levels, xs, ys)[0]
+        if st.moving.any():
+            moving[i] = bool((feel_batch(finger, spec, st.moving.astype(np.int8), xs, ys) == 1).any())
+        refreshing[i] = st.refreshing
+        forbidden[i] = (not st.touch_allowed) and bool(rec.contact[i])
+    return Felt(levels, moving & rec.contact, refreshing, forbidden)
+
+
+def replay_trial(ctx: ReplayContext, rec: TrialRecord, keep_felt: bool = False) -> tuple[dict[str, Any], Felt]:
+    """The metric row of one trial (and what was felt)."""
+    spec = rec.spec
+    felt = felt_in_trial(ctx, rec)
+    t, x, y, c = rec.t, rec.x_mm, rec.y_mm, rec.contact
+    target = target_object(rec.objects, spec["target"]) if spec.get("present", True) else None
+    tpins = np.asarray(target["label_pins"], dtype=np.int64).reshape(-1, 2) if target else np.zeros((0, 2))
+    on_target = target_contact(ctx.grid, x, y, c, tpins)
+    hit = np.flatnonzero(on_target)
+    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2] if len(t) > 1 else 0.0)) if len(t) else t
+    cov, revisits, _ = coverage_and_revisits(ctx.grid, x, y, c, ctx.finger.patch_mm)
+    ans = rec.answer
+    answer = ans["answer"] if ans else None
+    ax = ans["x_mm"] if ans else math.nan
+    ay = ans["y_mm"] if ans else math.nan
+    correct, response = score_answer(spec["task"], spec["target"], bool(spec.get("present", True)), rec.objects,
+                                     answer, ax, ay, float(spec["radius_mm"]))
+    felt_raised = (felt.levels >= 3).sum(axis=(1, 2)) if len(t) else np.zeros(0)
+    row = {
+        "participant": rec.participant,
+        "session": rec.session.get("session"),
+        "mode": rec.session.get("mode"),
+        "agent": rec.session.get("agent"),
+        "device": rec.session.get("device"),
+        "label_set": spec["label_set"],
+        "block": spec["block"],
+        "task": spec["task"],
+        "key": spec["key"],
+        "trial": rec.index,
+        "practice": bool(spec.get("practice", False)),
+        "target": spec["target"],
+        "present": bool(spec.get("present", True)),
+        "answer": answer,
+        "response": response,
+        "correct": bool(correct),
+        "correct_logged": None if ans is None else bool(ans.get("correct")),
+        "time_to_answer_s": None if ans is None else float(ans["t"]),
+        "timed_out": ans is None,
+        "time_limit_s": float(spec["time_limit_s"]),
+        "first_contact_s": float(t[hit[0]]) if len(hit) else None,
+        "on_target_s": float(dt[on_target].sum()),
+        "contact_s": float(dt[c].sum()),
+        "path_length_mm": path_length_mm(x, y, c),
+        "coverage": cov,
+        "revisits": revisits,
+        "n_samples": int(len(t)),
+        "samples_complete": rec.samples_complete,
+        "moving_contact_samples": int(felt.moving.sum()),
+        "touch_during_refresh_samples": int(felt.forbidden.sum()),
+        "mean_raised_pins_felt": float(felt_raised[c].mean()) if c.any() else 0.0,
+        "live_first_contact_s": rec.end.get("live", {}).get("first_contact_s"),
+    }
+    return row, felt
+
+
+def replay_logs(log: SessionLog, keep_felt: bool = False, progress: bool = False) -> ReplayResult:
+    out = ReplayResult(problems=[str(p) for p in log.problems])
+    for sid, idx in log.incomplete:
+        out.problems.append(f"session {sid}: trial {idx} never ended (crash or interruption); left out")
+    contexts: dict[tuple, ReplayContext] = {}
+    trials = log.trials
+    it = trials
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(trials, desc="replay", unit="trial", leave=False)
+    for rec in it:
+        finger = rec.session.get("finger") or {}
+        ck = (str(rec.session.get("device")), tuple(sorted(finger.items())))
+        ctx = contexts.get(ck)
+        if ctx is None:
+            ctx = contexts[ck] = ReplayContext.build(rec.session["device"], finger)
+        row, felt = replay_trial(ctx, rec)
+        out.rows.append(row)
+        if keep_felt:
+            out.felt[(rec.path, str(rec.session.get("session")), rec.index)] = felt
+    return out
+
+
+# --------------------------------------------------------------------------- summaries
+
+
+def _mean(vals) -> float | None:
+    v = [float(x) for x in vals if x is not None and not (isinstance(x, float) and math.isnan(x))]
+    return float(np.mean(v)) if v else None
+
+
+def summarise(rows: list[dict[str, Any]], group_by: tuple[str, ...]) -> list[dict[str, Any]]:
+    """Scored (non-practice) trials grouped by ``group_by``: accuracy, times and exploration."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        if r["practice"]:
+            continue
+        groups.setdefault(tuple(r[g] for g in group_by), []).append(r)
+    out = []
+    for key, rs in sorted(groups.items(), key=lambda kv: tuple(str(v) for v in kv[0])):
+        correct = np.array([r["correct"] for r in rs])
+        out.append({
+            **dict(zip(group_by, key, strict=True)),
+            "n_trials": len(rs),
+            "accuracy": accuracy(correct),
+            "timeouts": int(sum(r["timed_out"] for r in rs)),
+            "time_to_answer_s": _mean(r["time_to_answer_s"] for r in rs),
+            "first_contact_s": _mean(r["first_contact_s"] for r in rs),
+            "contacted_target": _mean(float(r["first_contact_s"] is not None) for r in rs if r["present"]),
+            "path_length_mm": _mean(r["path_length_mm"] for r in rs),
+            "coverage": _mean(r["coverage"] for r in rs),
+            "revisits": _mean(r["revisits"] for r in rs),
+        })
+    return out
+
+
+def confusions(rows: list[dict[str, Any]], classes: list[str] | None = None) -> dict[str, Any]:
+    """Confusion matrix and information transfer per (label set, task), scored trials only.
+
+    Rows are the presented class. Identify columns are the class named; locate columns the class
+    of the object the finger pointed at ("nothing": no object within the radius, "absent":
+    declared not there). Information transfer is reported for identify, where it is defined.
+    """
+    out: dict[str, Any] = {}
+    keys = sorted({(r["label_set"], r["task"]) for r in rows if not r["practice"]})
+    for ls, task in keys:
+        rs = [r for r in rows if not r["practice"] and r["label_set"] == ls and r["task"] == task]
+        truth = [r["target"] for r in rs]
+        cls = classes or sorted(set(truth))
+        cls = [c for c in cls if c in set(truth)] or sorted(set(truth))
+        if task == "identify":
+            m, cols = confusion_matrix(truth, [r["answer"] for r in rs], cls)
+        else:
+            resp = [r["response"] if r["response"] != "(none)" else None for r in rs]
+            seen = sorted({v for v in resp if v is not None and v not in cls and v not in ("nothing", "absent")})
+            cols_in = cls + seen + ["nothing", "absent"]
+            m, cols = confusion_matrix(truth, resp, cols_in)
+            m = m[: len(cls)]
+        entry = {"label_set": ls, "task": task, "classes": cls, "columns": cols, "matrix": m.tolist(),
+                 "accuracy": accuracy(np.array([r["correct"] for r in rs]))}
+        if task == "identify":
+            entry["information_transfer_bits"] = information_transfer_bits(m)
+            entry["max_bits"] = math.log2(len(cls)) if cls else 0.0
+        out[f"{ls}/{task}"] = entry
+    return out
