@@ -88,7 +88,9 @@ def test_replay_scores_and_times_like_a_per_sample_reading(tmp_path):
         tgt = target_object(sc.objects, tr.target)
         if tr.task == "locate":
             assert row["correct"] is True and row["response"] == tr.target
-            want = brute_force_first_contact(spec, finger, t, xy, contact, tgt["label_pins"])
+            # the log keeps t to 0.1 ms and positions to 0.01 mm: compare on what it holds
+            want = brute_force_first_contact(spec, finger, np.round(t, 4), np.round(xy, 2), contact,
+                                             tgt["label_pins"])
             assert want is not None
             assert row["first_contact_s"] == pytest.approx(want)
         else:
