@@ -110,8 +110,8 @@ def test_replay_scores_and_times_like_a_per_sample_reading(tmp_path):
     assert {s["task"]: s["accuracy"] for s in summ} == {"locate": 1.0, "identify": 0.5}
     conf = confusions(res.rows)
     ident = conf["zatout2021/identify"]
-    assert ident["matrix"] == [[0, 1, 0], [0, 1, 0]] and ident["columns"] == ["door", "sit", "(none)"]
-    assert 0 <= ident["information_transfer_bits"] <= 1.0
+    assert ident["matrix"] == [[1, 0, 0], [1, 0, 0]] and ident["columns"] == ["door", "sit", "(none)"]
+    assert ident["information_transfer_bits"] == pytest.approx(0.0)  # always "door": nothing transmitted
 
 
 def test_refresh_states_on_a_slow_row_by_row_device(tmp_path):
