@@ -21,6 +21,8 @@ from .errors import InputError
 COMMANDS: tuple[str, ...] = (
     "demo",
     "synthesize",
+    "labels",
+    "legibility",
 )
 
 

@@ -283,3 +283,25 @@ def load_label_set(name_or_path: str | Path | LabelSet) -> LabelSet:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read label-set file ({exc})", path) from None
     return parse_label_set(text, str(path))
+
+
+def terminal_art(label_set: LabelSet, per_row: int = 6) -> str:
+    """Labels side by side as text: '#' raised to the object's level, '.' left, digits absolute."""
+    items = list(label_set.labels.values())
+    blocks = []
+    for start in range(0, len(items), per_row):
+        chunk = items[start:start + per_row]
+        width = max(max(len(lab.name), lab.pattern.shape[1] * 2) for lab in chunk) + 2
+        lines = ["".join(lab.name.ljust(width) for lab in chunk)]
+        height = max(lab.pattern.shape[0] for lab in chunk)
+        for r in range(height):
+            row = ""
+            for lab in chunk:
+                txt = lab.text()
+                cell = " ".join(txt[r]) if r < len(txt) else ""
+                row += cell.ljust(width)
+            lines.append(row.rstrip())
+        lines.append("  ".join(f"[{', '.join(lab.classes)}]" for lab in chunk) if label_set.kind != "disc"
+                     else f"[every class: {', '.join(label_set.classes)}]")
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)

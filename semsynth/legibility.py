@@ -390,3 +390,75 @@ def render_confusion_png(conf: np.ndarray, names: list[str], path, title: str) -
     fig.tight_layout()
     atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=90))
     plt.close(fig)
+
+
+# ---------------------------------------------------------------------- report files
+SUMMARY_KEYS = ("label_set", "device", "n_labels", "min_distance_mm", "min_distance_dprime", "accuracy_touch",
+                "accuracy_explored", "it_bits_touch", "it_bits_explored", "max_bits")
+
+
+def write_report(result: LegibilityResult, spec: DeviceSpec, out) -> dict[str, str]:
+    """legibility.json, labels.png (as the device shows them), confusion_touch.png,
+    confusion_explored.png in folder ``out``."""
+    from pathlib import Path
+
+    from .fileio import ensure_dir, write_json
+
+    out = ensure_dir(Path(out))
+    files = {"legibility.json": str(write_json(out / "legibility.json", result.report))}
+    render_windows_png(result.windows, spec, out / "labels.png", f"{result.label_set} on {spec.name}")
+    files["labels.png"] = str(out / "labels.png")
+    names = result.windows.names
+    acc = result.report
+    render_confusion_png(result.confusion_touch, names, out / "confusion_touch.png",
+                         f"{result.label_set} on {spec.name}, one touch: accuracy {acc['accuracy_touch']:.3f}")
+    render_confusion_png(result.confusion_explored, names, out / "confusion_explored.png",
+                         f"{result.label_set} on {spec.name}, explored: accuracy {acc['accuracy_explored']:.3f}")
+    files["confusion_touch.png"] = str(out / "confusion_touch.png")
+    files["confusion_explored.png"] = str(out / "confusion_explored.png")
+    return files
+
+
+def legibility_report(label_sets, devices=("basisr",), finger: FingerModel | None = None, out=None,
+                      n_trials: int = 2000, seed: int = 0, policy: str = "outline",
+                      progress: bool = False) -> dict[str, Any]:
+    """Every (label set, device) pair; writes OUT/<set>/<device>/... and OUT/summary.json."""
+    from pathlib import Path
+
+    from .fileio import ensure_dir, write_json
+
+    sets = [load_label_set(s) for s in label_sets]
+    devs = [load_device(d) for d in devices]
+    finger = finger or FingerModel()
+    if out is not None:
+        ensure_dir(out)
+    pairs = [(s, d) for s in sets for d in devs]
+    it = pairs
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(pairs, desc="legibility", unit="set x device", leave=False)
+    rows, reports, files = [], [], {}
+    for s, d in it:
+        res = legibility(s, d, finger, n_trials=n_trials, seed=seed, policy=policy)
+        rows.append(res.summary_row())
+        reports.append(res.report)
+        if out is not None:
+            files[f"{s.name}/{d.name}"] = write_report(res, d, Path(out) / s.name / d.name)
+    summary = {"finger": finger.to_dict(), "n_trials_per_label": n_trials, "seed": seed, "policy": policy,
+               "summary": rows}
+    if out is not None:
+        write_json(Path(out) / "summary.json", summary)
+    return {**summary, "reports": reports, "files": files}
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    head = f"{'set':<16}{'device':<14}{'n':>3}{'min d mm':>10}{'min d/sd':>9}{'acc touch':>10}" \
+           f"{'acc expl':>9}{'IT touch':>9}{'IT expl':>8}{'max':>6}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['label_set']:<16}{r['device']:<14}{r['n_labels']:>3}{r['min_distance_mm']:>10.3f}"
+                     f"{(r['min_distance_dprime'] or 0):>9.2f}{r['accuracy_touch']:>10.3f}"
+                     f"{r['accuracy_explored']:>9.3f}{r['it_bits_touch']:>9.2f}{r['it_bits_explored']:>8.2f}"
+                     f"{r['max_bits']:>6.2f}")
+    return "\n".join(lines)
