@@ -14,15 +14,21 @@ pins.npy + scene.json, or a depth frame), ``time_budget_s`` (default 30), ``dyna
 ``layout``, ``scene_update_s``, ``render_mode`` and the task's own (``target``, ``p_absent``,
 ``radius_mm``, ``start_jitter_mm``).
 
-Registration: importing this package registers the ids (``register_envs``). Gymnasium 0.26-0.29
-also loads it through the ``gymnasium.envs`` entry point in pyproject.toml (name ``__root__``:
-no namespace is forced, the ids keep their own ``SemSynth/``). Gymnasium 1.x dropped entry-point
-plugins, so ``gymnasium.make("envs:SemSynth/TactileExplore-v0")`` (gymnasium's module-prefix
-syntax) or ``import envs`` first; the ``semsynth`` install also adds a startup hook
-(:mod:`envs._autoregister`) so that a bare ``gymnasium.make("SemSynth/...")`` works.
+Registration. Gymnasium 0.26-0.29 loaded plugins from the ``gymnasium.envs`` entry-point group
+(pyproject.toml names ours ``__root__``: no namespace is forced on the ids, which carry their own
+``SemSynth/``). Gymnasium 1.x removed that plugin loader (there is no ``load_plugin_envs`` in
+1.0-1.4), so the install also ships ``semsynth_envs.pth`` (see setup.py), whose one line imports
+this package at interpreter start-up. Importing it is cheap: it does not import gymnasium, it
+only arranges for :func:`register_envs` to run the moment ``gymnasium.envs`` finishes importing
+(or at once if gymnasium is already loaded). So ``gymnasium.make("SemSynth/TactileExplore-v0")``
+works with no import of ours first. Without the .pth (e.g. running from a source tree),
+``import envs`` or gymnasium's own ``gymnasium.make("envs:SemSynth/TactileExplore-v0")`` does it.
 """
 
 from __future__ import annotations
+
+import importlib.machinery
+import sys
 
 TASKS: dict[str, str] = {
     "Explore": "envs.tasks:ExploreEnv",
@@ -48,6 +54,37 @@ def register_envs() -> None:
             register(id=env_id, entry_point=entry, kwargs=dict(kwargs), disable_env_checker=False)
 
 
-register_envs()
+class _RegisterAfterImport:
+    """Runs :func:`register_envs` right after ``gymnasium.envs`` has been executed."""
+
+    def find_spec(self, fullname, path, target=None):
+        if fullname != "gymnasium.envs":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.machinery.PathFinder.find_spec(fullname, path)
+        if spec is None or spec.loader is None:
+            return spec
+        loader = spec.loader
+        exec_module = loader.exec_module
+
+        def exec_then_register(module):
+            exec_module(module)
+            try:
+                register_envs()
+            except Exception as exc:  # never break `import gymnasium` because of us
+                print(f"semsynth: could not register the SemSynth envs ({exc})", file=sys.stderr)
+
+        loader.exec_module = exec_then_register
+        return spec
+
+
+def _arrange_registration() -> None:
+    if "gymnasium.envs.registration" in sys.modules:
+        register_envs()
+    elif not any(isinstance(f, _RegisterAfterImport) for f in sys.meta_path):
+        sys.meta_path.insert(0, _RegisterAfterImport())
+
+
+_arrange_registration()
 
 __all__ = ["ENV_IDS", "TASKS", "register_envs"]

@@ -17,7 +17,8 @@ World
     them exactly.
 
 Observation (``gymnasium.spaces.Dict``)
-    ``touch``     uint8 (k, k): felt level scaled to 0..250 (level * 250 / (n_levels - 1)), the
+    ``touch``     uint8 (k * k,), the k x k patch row-major (``reshape(k, k)``; flat because
+                  stable-baselines3 accepts only 1-D vectors or images): felt level scaled to 0..250 (level * 250 / (n_levels - 1)), the
                   mean along the path; 255 marks a pin that moved during the step (a moving pin
                   cannot be read). Pins off the active area feel like level 0 (the housing).
     ``position``  float32 (2,) in [0, 1]: finger x / width, y / depth (proprioception: the user
@@ -198,7 +199,7 @@ class TactileEnv(gym.Env):
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         obs = {
-            "touch": spaces.Box(0, 255, (self.k, self.k), np.uint8),
+            "touch": spaces.Box(0, 255, (self.k * self.k,), np.uint8),
             "position": spaces.Box(0.0, 1.0, (2,), np.float32),
             "velocity": spaces.Box(-1.0, 1.0, (2,), np.float32),
             "time": spaces.Box(0.0, 1.0, (1,), np.float32),
@@ -207,7 +208,7 @@ class TactileEnv(gym.Env):
         self.observation_space = spaces.Dict(obs)
         self._t = 0.0
         self._step_i = 0
-        self._touch = np.zeros((self.k, self.k), np.uint8)
+        self._touch = np.zeros(self.k * self.k, np.uint8)
         self._last_idx = self._offs.copy()
 
     # ------------------------------------------------------------------ task hooks
@@ -239,9 +240,15 @@ class TactileEnv(gym.Env):
     def _new_scene(self, rng: np.random.Generator) -> Scene:
         if self._fixed_scene is not None:
             return self._fixed_scene
-        return procedural_scene(rng, self._active, self.label_set, self.layout, self._layout_labels(rng))
+        pool = self._layout_labels(rng)
+        return procedural_scene(rng, self._active, self.label_set, self.layout, pool, self._first_label())
 
     def _layout_labels(self, rng: np.random.Generator) -> tuple[str, ...] | None:
+        """The pool of labels the procedural layout draws from (None: all)."""
+        return None
+
+    def _first_label(self) -> str | None:
+        """A label the procedural layout must hold (None: no constraint)."""
         return None
 
     def device_frame(self, scene: Scene) -> np.ndarray:
@@ -396,7 +403,7 @@ class TactileEnv(gym.Env):
         if self._any_moving:
             mv = self._moving_pad[idx].any(axis=0)
             touch[mv] = TOUCH_MOVING
-        self._touch = touch.reshape(self.k, self.k)
+        self._touch = touch
         self._last_idx = idx
 
     def _obs(self) -> dict[str, np.ndarray]:
@@ -483,13 +490,8 @@ def _nearest_move(vx: float, vy: float) -> int:
 
 
 def _fit_levels(frame: np.ndarray, spec: DeviceSpec) -> np.ndarray:
-    """Fit a 6-level frame to a device with fewer levels via the device package's policy."""
-    try:
-        from semsynth.device.fit import fit_frame  # the device engineer's documented policy
-    except ImportError:  # pragma: no cover - depends on the device package's version
-        fit_frame = None
-    if fit_frame is not None:
-        out = fit_frame(frame, spec)
-        return np.asarray(getattr(out, "pins", out), dtype=np.int8)
-    top = spec.n_levels - 1
-    return np.where(frame < 0, -1, np.minimum(frame, top)).astype(np.int8)
+    """Quantise a 6-level frame (drawn on this device's grid) to the device's level count with
+    the device package's documented policy (binary: labels raised, footprints as outlines)."""
+    from semsynth.device.fit import quantise
+
+    return np.asarray(quantise(frame, spec.n_levels), dtype=np.int8)

@@ -11,7 +11,7 @@ reads a synthesized scene the same way.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -93,12 +93,13 @@ def _place(rng: np.random.Generator, free: np.ndarray, h: int, w: int, tries: in
 
 
 def procedural_scene(rng: np.random.Generator, active: np.ndarray, label_set, params: LayoutParams,
-                     label_names: tuple[str, ...] | None = None) -> Scene:
+                     label_names: tuple[str, ...] | None = None, first_label: str | None = None) -> Scene:
     """Draw footprints (level 2) with labels stamped at their centres (levels 3-5), and holes.
 
     Every object is fully inside the active area and ``params.gap_pins`` away from the others,
     so each label can be read without a neighbour in the patch. ``label_names`` (default: all
-    labels of the set) is the pool each object's label is drawn from.
+    labels of the set) is the pool each object's label is drawn from; ``first_label``, when
+    given, is the first object's (placed first, so it always finds room).
     """
     names = tuple(label_names or params.labels or label_set.labels)
     cell_h, cell_w = label_set.cell_size
@@ -107,8 +108,10 @@ def procedural_scene(rng: np.random.Generator, active: np.ndarray, label_set, pa
     g = params.gap_pins
     objects: list[SceneObject] = []
     n = int(rng.integers(params.n_objects[0], params.n_objects[1] + 1))
-    for _ in range(n):
+    for i in range(n):
         name = names[int(rng.integers(len(names)))]
+        if i == 0 and first_label is not None:
+            name = first_label
         lab = label_set.labels[name]
         ph, pw = lab.pattern.shape
         lo = max(params.footprint_pins[0], ph + 2, pw + 2)
@@ -235,12 +238,3 @@ def _scene_from_depth(path: Path, spec, label_set) -> Scene:
         raise InputError(f"the pipeline is not available ({exc})", path) from None
     result = pipeline.synthesize(str(path), device=spec, label_set=label_set)
     return scene_from_pipeline(result.pins, result.scene, spec, label_set, str(path))
-
-
-@dataclass
-class SceneSource:
-    """Where each episode's scene comes from: procedural (new every reset) or fixed."""
-
-    kind: str = "procedural"
-    path: str | None = None
-    params: LayoutParams = field(default_factory=LayoutParams)

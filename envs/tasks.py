@@ -39,13 +39,20 @@ class ExploreEnv(TactileEnv):
     answers = ("done",)
 
     def _task_reset(self, rng, options):
-        lp = self._levels_pad.reshape(self._hp, self._wp)
-        self._raised = (lp >= 2).ravel()
-        self._felt = np.zeros_like(self._raised)
-        n = int(self._raised.sum())
-        self._inv_raised = 1.0 / n if n else 0.0
+        self._felt = np.zeros(self._hp * self._wp, dtype=bool)
+        self._set_raised()
         self.coverage = 0.0
         return super()._task_reset(rng, options)
+
+    def _set_raised(self):
+        """Footprint and label pins of the scene (source levels >= 2, whatever the device shows)."""
+        raised = np.zeros((self._hp, self._wp), dtype=bool)
+        f = self.scene.frame
+        p = self._pad
+        raised[p:p + f.shape[0], p:p + f.shape[1]] = f >= 2
+        self._raised = raised.ravel()
+        n = int(self._raised.sum())
+        self._inv_raised = 1.0 / n if n else 0.0
 
     def _task_step(self, idx):
         flat = idx.ravel()
@@ -62,10 +69,8 @@ class ExploreEnv(TactileEnv):
         info["coverage"] = self.coverage
 
     def _on_scene_update(self):
-        lp = self._levels_pad.reshape(self._hp, self._wp)
-        self._raised = (lp >= 2).ravel()
-        n = int(self._raised.sum())
-        self._inv_raised = 1.0 / n if n else 0.0
+        self._set_raised()
+        self._felt &= self._raised
 
 
 class LocateEnv(TactileEnv):
@@ -104,6 +109,9 @@ class LocateEnv(TactileEnv):
         if self._want_absent:
             return tuple(n for n in names if n != self.target)
         return None
+
+    def _first_label(self):
+        return None if self._want_absent else self.target
 
     def _task_reset(self, rng, options):
         if self._fixed_scene is not None:
