@@ -209,8 +209,12 @@ class _Open:
 
 def _finish(o: _Open, end: dict, out: SessionLog) -> None:
     ev = o.ev
-    cat = lambda k, dt: (np.concatenate([np.asarray(c[k], dtype=dt) for c in o.chunks])  # noqa: E731
-                         if o.chunks else np.zeros(0, dt))
+    def cat(k: str, dt) -> np.ndarray:
+        flat: list = []
+        for c in o.chunks:
+            flat += c[k]
+        return np.array(flat, dtype=dt)
+
     t = cat("t", np.float64)
     rec = TrialRecord(
         path=o.path, line=o.line, session=o.session, index=int(ev["trial"]), spec=ev["spec"],

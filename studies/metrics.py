@@ -64,11 +64,19 @@ class PinGrid:
     (``floor(x / pitch)``, ``floor(y / pitch)``) and the patch is the block of pins around that
     pin inside ``patch_mm / 2`` (``FingerModel.patch_mask``). Using the same rule as the percept
     keeps "touched the target" consistent with what the finger felt.
+
+    Indices are flat into the grid padded by ``pad`` pins on every side (positions off the
+    device are clamped into the border, which holds no pins), so one gather serves the
+    percept, the coverage and the target test of a whole trial.
     """
 
     active: np.ndarray  # (rows, cols) bool
     pitch_mm: float
-    offsets: np.ndarray  # (K, 2) int (drow, dcol) of the patch pins
+    offsets: np.ndarray  # (K, 2) int (drow, dcol) of the patch pins, row-major over the k x k block
+    patch: np.ndarray  # (k * k,) bool: which block pins are inside the round patch
+    pad: int
+    flat_offsets: np.ndarray  # (K,) offsets in the padded flat grid
+    active_pad: np.ndarray  # (rows + 2 pad) * (cols + 2 pad) bool
 
     @staticmethod
     def from_spec(spec, finger) -> PinGrid:
@@ -76,35 +84,59 @@ class PinGrid:
 
     @staticmethod
     def from_arrays(active: np.ndarray, pitch_mm: float, finger) -> PinGrid:
+        active = np.asarray(active, dtype=bool)
         off = np.asarray(finger.offsets(pitch_mm), dtype=np.int64)
         keep = np.asarray(finger.patch_mask(pitch_mm), dtype=bool).ravel()
-        return PinGrid(active=np.asarray(active, dtype=bool), pitch_mm=float(pitch_mm), offsets=off[keep])
+        r = int(np.abs(off).max())
+        pad = 2 * r + 1  # room for a patch centred up to r + 1 pins off the grid
+        wp = active.shape[1] + 2 * pad
+        return PinGrid(active=active, pitch_mm=float(pitch_mm), offsets=off[keep], patch=keep, pad=pad,
+                       flat_offsets=off[:, 0] * wp + off[:, 1],
+                       active_pad=np.pad(active, pad, constant_values=False).ravel())
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.active.shape  # type: ignore[return-value]
 
-    def centre_mm(self, rc: np.ndarray) -> np.ndarray:
-        rc = np.asarray(rc, dtype=np.float64)
-        return np.stack([(rc[..., 1] + 0.5) * self.pitch_mm, (rc[..., 0] + 0.5) * self.pitch_mm], axis=-1)
+    @property
+    def padded_shape(self) -> tuple[int, int]:
+        return self.active.shape[0] + 2 * self.pad, self.active.shape[1] + 2 * self.pad
 
-    def block(self, x_mm: np.ndarray, y_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, K) flat pin indices under each sample and (N, K) bool: the pin exists and is active."""
+    def pad_levels(self, levels: np.ndarray, fill: int = -1) -> np.ndarray:
+        """Flat padded copy of a (rows, cols) array, inactive pins set to ``fill``."""
+        lv = np.where(self.active, levels, fill)
+        return np.pad(lv, self.pad, constant_values=fill).ravel()
+
+    def block_all(self, x_mm: np.ndarray, y_mm: np.ndarray) -> np.ndarray:
+        """(N, k * k) flat padded indices of the whole k x k block under each sample."""
         rows, cols = self.shape
         r0 = np.floor(np.asarray(y_mm, dtype=np.float64) / self.pitch_mm).astype(np.int64)
         c0 = np.floor(np.asarray(x_mm, dtype=np.float64) / self.pitch_mm).astype(np.int64)
-        r = r0[:, None] + self.offsets[None, :, 0]
-        c = c0[:, None] + self.offsets[None, :, 1]
-        ok = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        rr, cc = np.where(ok, r, 0), np.where(ok, c, 0)
-        ok &= self.active[rr, cc]
-        return rr * cols + cc, ok
+        # a patch centred more than r + 1 pins off the grid touches no pin, wherever it is:
+        # clamp there (as semsynth.touch does)
+        r = (self.pad - 1) // 2
+        np.clip(r0, -r - 1, rows + r, out=r0)
+        np.clip(c0, -r - 1, cols + r, out=c0)
+        wp = cols + 2 * self.pad
+        base = (r0 + self.pad) * wp + (c0 + self.pad)
+        return base[:, None] + self.flat_offsets[None, :]
+
+    def block(self, x_mm: np.ndarray, y_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, K) flat padded indices of the patch pins and (N, K) bool: the pin exists and is active."""
+        idx = self.block_all(x_mm, y_mm)[:, self.patch]
+        return idx, self.active_pad[idx]
+
+    def unpad(self, flat_padded: np.ndarray) -> np.ndarray:
+        """Flat padded indices to flat (rows * cols) indices (valid only for pins on the grid)."""
+        wp = self.shape[1] + 2 * self.pad
+        r, c = np.divmod(flat_padded, wp)
+        return (r - self.pad) * self.shape[1] + (c - self.pad)
 
     def under(self, x_mm: np.ndarray, y_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(sample index, flat pin index) of every active pin under the finger at each sample."""
         idx, ok = self.block(x_mm, y_mm)
         si, sj = np.nonzero(ok)
-        return si, idx[si, sj]
+        return si, self.unpad(idx[si, sj])
 
 
 def path_length_mm(x: np.ndarray, y: np.ndarray, contact: np.ndarray) -> float:
@@ -117,7 +149,8 @@ def path_length_mm(x: np.ndarray, y: np.ndarray, contact: np.ndarray) -> float:
 
 
 def coverage_and_revisits(grid: PinGrid, x: np.ndarray, y: np.ndarray, contact: np.ndarray,
-                          cell_mm: float) -> tuple[float, int, np.ndarray]:
+                          cell_mm: float, block: tuple[np.ndarray, np.ndarray] | None = None
+                          ) -> tuple[float, int, np.ndarray]:
     """Share of active pins that were ever under the finger, and the number of revisits.
 
     A revisit is the finger entering, in contact, a cell of a grid whose cells are ``cell_mm``
@@ -126,12 +159,14 @@ def coverage_and_revisits(grid: PinGrid, x: np.ndarray, y: np.ndarray, contact: 
     Returns (coverage, revisits, touched) with ``touched`` the (rows, cols) bool map.
     """
     rows, cols = grid.shape
-    touched = np.zeros(rows * cols, dtype=bool)
-    xs, ys = x[contact], y[contact]
-    if len(xs):
-        _, pins = grid.under(xs, ys)
-        touched[pins] = True
-    touched = touched.reshape(rows, cols)
+    hp, wp = grid.padded_shape
+    touched_pad = np.zeros(hp * wp, dtype=bool)
+    if np.any(contact):
+        idx, ok = block if block is not None else grid.block(x, y)
+        sel = ok & np.asarray(contact, dtype=bool)[:, None]
+        touched_pad[idx[sel]] = True
+    p = grid.pad
+    touched = touched_pad.reshape(hp, wp)[p:p + rows, p:p + cols]
     n_active = int(grid.active.sum())
     cov = float(touched.sum() / n_active) if n_active else 0.0
     return cov, revisit_count(x, y, contact, cell_mm), touched
@@ -153,16 +188,17 @@ def revisit_count(x: np.ndarray, y: np.ndarray, contact: np.ndarray, cell_mm: fl
 
 
 def target_contact(grid: PinGrid, x: np.ndarray, y: np.ndarray, contact: np.ndarray,
-                   target_pins: np.ndarray) -> np.ndarray:
-    """(N,) bool: the finger is down and at least one target pin is under its patch."""
-    rows, cols = grid.shape
-    tmap = np.zeros(rows * cols, dtype=bool)
+                   target_pins: np.ndarray, block: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(N,) bool: the finger is down and at least one (active) target pin is under its patch."""
+    hp, wp = grid.padded_shape
     tp = np.asarray(target_pins, dtype=np.int64).reshape(-1, 2)
     if len(tp) == 0 or len(x) == 0:
         return np.zeros(len(x), dtype=bool)
-    tmap[tp[:, 0] * cols + tp[:, 1]] = True
-    idx, ok = grid.block(x, y)
-    return np.asarray(contact, dtype=bool) & np.any(tmap[idx] & ok, axis=1)
+    tmap = np.zeros(hp * wp, dtype=bool)
+    tmap[(tp[:, 0] + grid.pad) * wp + tp[:, 1] + grid.pad] = True
+    tmap &= grid.active_pad
+    idx, _ = block if block is not None else grid.block(x, y)
+    return np.asarray(contact, dtype=bool) & np.any(tmap[idx], axis=1)
 
 
 def first_contact_time(grid: PinGrid, t: np.ndarray, x: np.ndarray, y: np.ndarray, contact: np.ndarray,

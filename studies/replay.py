@@ -4,7 +4,7 @@ Replay rebuilds each trial's display from the logged frame through the device mo
 (:class:`semsynth.device.display.PinDisplay`: the display is lowered between trials and the
 trial's frame is sent at ``display_t0_s``, so on a slow device the first seconds of a trial
 meet pins still moving, row by row where the device draws that way) and reads it through the
-finger model (:func:`semsynth.touch.feel_batch`). Per trial, that is one vectorised call for
+finger model (the percept of :func:`semsynth.touch.feel`). Per trial, that is one vectorised gather for
 all samples after the refresh and one per sample during it: no per-sample Python loop in the
 common case (benchmarks/replay.py: 18 M samples).
 
@@ -22,7 +22,7 @@ import numpy as np
 
 from semsynth.device import DeviceSpec, load_device
 from semsynth.device.display import PinDisplay
-from semsynth.touch import FingerModel, feel_batch
+from semsynth.touch import FingerModel
 
 from .log import SessionLog, TrialRecord
 from .metrics import (
@@ -55,12 +55,14 @@ class ReplayContext:
     finger: FingerModel
     grid: PinGrid
     active: np.ndarray
+    faults: bool  # stuck pins or dead rows: the shown frame differs from the sent one
 
     @staticmethod
     def build(device: str | DeviceSpec, finger: dict[str, Any] | FingerModel | None) -> ReplayContext:
         spec = load_device(device)
         fm = finger if isinstance(finger, FingerModel) else FingerModel(**(finger or {}))
-        return ReplayContext(spec, fm, PinGrid.from_spec(spec, fm), np.asarray(spec.active_mask(), bool))
+        return ReplayContext(spec, fm, PinGrid.from_spec(spec, fm), np.asarray(spec.active_mask(), bool),
+                             bool(spec.stuck_pins or spec.dead_rows))
 
 
 @dataclass
@@ -70,51 +72,66 @@ class ReplayResult:
     problems: list[str] = field(default_factory=list)
 
 
-def felt_in_trial(ctx: ReplayContext, rec: TrialRecord) -> Felt:
-    spec, finger = ctx.spec, ctx.finger
+def felt_in_trial(ctx: ReplayContext, rec: TrialRecord,
+                  blk: np.ndarray | None = None) -> Felt:
+    """The percept of every sample: the k x k pin levels under the finger (``feel`` semantics).
+
+    After the refresh the display is constant, so all those samples are read with one gather of
+    the final frame (equal to ``feel_batch``, checked in tests/test_study_replay.py); during the
+    refresh each sample reads its own :meth:`PinDisplay.state`.
+    """
+    spec, finger, grid = ctx.spec, ctx.finger, ctx.grid
     n = len(rec.t)
     k = finger.patch_size(spec.pitch_mm)
-    disp = PinDisplay(spec)
+    if blk is None:
+        blk = grid.block_all(rec.x_mm, rec.y_mm)
+    outside = ~grid.patch
     t0 = float(rec.display_t0_s)
-    disp.show(rec.frame, t0)
-    levels = np.empty((n, k, k), dtype=np.int8)
+    done = t0 + spec.refresh_s
     moving = np.zeros(n, dtype=bool)
     refreshing = np.zeros(n, dtype=bool)
     forbidden = np.zeros(n, dtype=bool)
-    settled = rec.t >= disp.refresh_done_at() if spec.refresh_s > 0 else np.ones(n, dtype=bool)
-    if settled.any():
-        final = disp.state(disp.refresh_done_at() + 1.0)
-        levels[settled] = feel_batch(finger, spec, final.levels, rec.x_mm[settled], rec.y_mm[settled])
-    for i in np.flatnonzero(~settled):
-        # during a refresh the pins change with every sample: one state and one percept each
-        st = disp.state(float(rec.t[i]))
-        xs, ys = rec.x_mm[i:i + 1], rec.y_mm[i:i + 1]
-        levels[i] = feel_batch(finger, spec, st.levels, xs, ys)[0]
-        if st.moving.any():
-            moving[i] = bool((feel_batch(finger, spec, st.moving.astype(np.int8), xs, ys) == 1).any())
-        refreshing[i] = st.refreshing
-        forbidden[i] = (not st.touch_allowed) and bool(rec.contact[i])
-    return Felt(levels, moving & rec.contact, refreshing, forbidden)
+    final = spec.apply_faults(rec.frame) if ctx.faults else rec.frame
+    levels = grid.pad_levels(final)[blk]
+    if spec.refresh_s > 0:
+        window = np.flatnonzero(rec.t < done)
+        if len(window):
+            disp = PinDisplay(spec)
+            disp.show(rec.frame, t0)
+            for i in window:
+                # during a refresh the pins change with every sample: one state per sample
+                st = disp.state(float(rec.t[i]))
+                levels[i] = grid.pad_levels(st.levels)[blk[i]]
+                if st.moving.any():
+                    mv = grid.pad_levels(st.moving, fill=False)[blk[i]]
+                    moving[i] = bool(mv[grid.patch].any())
+                refreshing[i] = st.refreshing
+                forbidden[i] = (not st.touch_allowed) and bool(rec.contact[i])
+    levels[:, outside] = -1
+    return Felt(levels.reshape(n, k, k).astype(np.int8, copy=False), moving & rec.contact, refreshing, forbidden)
 
 
 def replay_trial(ctx: ReplayContext, rec: TrialRecord, keep_felt: bool = False) -> tuple[dict[str, Any], Felt]:
     """The metric row of one trial (and what was felt)."""
     spec = rec.spec
-    felt = felt_in_trial(ctx, rec)
     t, x, y, c = rec.t, rec.x_mm, rec.y_mm, rec.contact
+    blk = ctx.grid.block_all(x, y)
+    felt = felt_in_trial(ctx, rec, blk)
+    idx = blk[:, ctx.grid.patch]
+    block = (idx, ctx.grid.active_pad[idx])
     target = target_object(rec.objects, spec["target"]) if spec.get("present", True) else None
     tpins = np.asarray(target["label_pins"], dtype=np.int64).reshape(-1, 2) if target else np.zeros((0, 2))
-    on_target = target_contact(ctx.grid, x, y, c, tpins)
+    on_target = target_contact(ctx.grid, x, y, c, tpins, block)
     hit = np.flatnonzero(on_target)
     dt = np.diff(t, append=t[-1] + (t[-1] - t[-2] if len(t) > 1 else 0.0)) if len(t) else t
-    cov, revisits, _ = coverage_and_revisits(ctx.grid, x, y, c, ctx.finger.patch_mm)
+    cov, revisits, _ = coverage_and_revisits(ctx.grid, x, y, c, ctx.finger.patch_mm, block)
     ans = rec.answer
     answer = ans["answer"] if ans else None
     ax = ans["x_mm"] if ans else math.nan
     ay = ans["y_mm"] if ans else math.nan
     correct, response = score_answer(spec["task"], spec["target"], bool(spec.get("present", True)), rec.objects,
                                      answer, ax, ay, float(spec["radius_mm"]))
-    felt_raised = (felt.levels >= 3).sum(axis=(1, 2)) if len(t) else np.zeros(0)
+    felt_raised = (felt.levels >= 3).reshape(len(t), -1).sum(axis=1)
     row = {
         "participant": rec.participant,
         "session": rec.session.get("session"),

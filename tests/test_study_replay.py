@@ -8,7 +8,7 @@ import pytest
 from semsynth.device import load_device
 from semsynth.device.display import PinDisplay
 from semsynth.labels import load_label_set
-from semsynth.touch import FingerModel, feel
+from semsynth.touch import FingerModel, feel, feel_batch
 from studies.log import LogWriter, read_log
 from studies.protocol import load_protocol, session_plan
 from studies.replay import ReplayContext, confusions, felt_in_trial, replay_logs, summarise
@@ -103,6 +103,7 @@ def test_replay_scores_and_times_like_a_per_sample_reading(tmp_path):
     key = next(iter(res.felt))
     felt = res.felt[key]
     rec = read_log(log).trials[0]
+    assert np.array_equal(felt.levels, feel_batch(finger, spec, rec.frame, rec.x_mm, rec.y_mm))
     for i in range(0, len(rec.t), 17):
         p = feel(finger, spec, np.where(spec.active_mask(), rec.frame, -1), rec.x_mm[i], rec.y_mm[i])
         assert np.array_equal(felt.levels[i], p.levels)
