@@ -338,3 +338,22 @@ def test_pipeline_scene_folder(tmp_path):
     env.body.place(*env.pin_centre_mm(25, 35))
     obs, r, te, _, info = env.step(env.encode_answer("found"))
     assert info["success"] and obs["touch"].max() == 200  # level 4 -> 4 * 50
+
+
+def test_batched_fingers_match_the_env():
+    from envs.batched import BatchedFingers
+
+    env = gym.make("SemSynth/TactileExplore-v0").unwrapped
+    env.reset(seed=11)
+    bf = BatchedFingers(env.scene.frame, 3)
+    bf.reset(pos_mm=np.array([[env.body.x, env.body.y]] * 3))
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        a = rng.uniform(-1.2, 1.2, size=2)
+        obs, *_ = env.step(np.array([a[0], a[1], -1.0], np.float32))
+        touch = bf.step(np.tile(a, (3, 1)))
+        np.testing.assert_allclose(bf.pos[0], (env.body.x, env.body.y), atol=1e-9)
+        np.testing.assert_array_equal(touch[0], obs["touch"])
+        np.testing.assert_array_equal(touch[2], obs["touch"])
+    with pytest.raises(ValueError, match="NaN"):
+        bf.step(np.full((3, 2), np.nan))
