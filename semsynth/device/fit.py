@@ -101,7 +101,8 @@ def resample(frame: np.ndarray, src: DeviceSpec, dst: DeviceSpec) -> tuple[np.nd
     ok = inside & (vals >= 0)
     out[ok] = vals[ok]
     out[~dst.active_mask()] = -1
-    return out, {"scale": float(scale), "offset_mm": [float(off_x), float(off_y)]}
+    sr[~inside], sc[~inside] = -1, -1
+    return out, {"scale": float(scale), "offset_mm": [float(off_x), float(off_y)], "src_rc": (sr, sc)}
 
 
 @dataclass
@@ -128,11 +129,12 @@ def fit_frame(frame: np.ndarray, src: DeviceSpec | str, dst: DeviceSpec | str, p
         raise ValueError(f"frame must be ({src.rows}, {src.cols}) for {src.name}, got {frame.shape}")
     table = level_map(dst.n_levels, policy)
     res, xform = resample(frame, src, dst)
+    src_rc = xform.pop("src_rc")
     restamped: list[dict[str, Any]] = []
     if placements and label_set is not None:
         res = res.copy()
         for p in placements:
-            info = _restamp(res, dst, p, xform, src, label_set)
+            info = _restamp(res, dst, p, xform, src, label_set, src_rc)
             if info is not None:
                 restamped.append(info)
     out = quantise(res, dst.n_levels, policy)
@@ -165,7 +167,7 @@ def fit_frame(frame: np.ndarray, src: DeviceSpec | str, dst: DeviceSpec | str, p
 
 
 def _restamp(res: np.ndarray, dst: DeviceSpec, p: dict, xform: dict, src: DeviceSpec,
-             label_set) -> dict[str, Any] | None:
+             label_set, src_rc: tuple[np.ndarray, np.ndarray]) -> dict[str, Any] | None:
     cls = p.get("semantic_class") or p.get("label")
     if not cls:
         return None
@@ -174,10 +176,15 @@ def _restamp(res: np.ndarray, dst: DeviceSpec, p: dict, xform: dict, src: Device
     if stamp is None:
         return None
     r, c = p["pin"]
+    h, w = stamp.shape
+    # First put the shrunken copy of the label back to footprint level: the driver draws
+    # the label afresh, it does not keep the resampled remnant.
+    sr, sc = src_rc
+    old = (sr >= r - h // 2) & (sr < r - h // 2 + h) & (sc >= c - w // 2) & (sc < c - w // 2 + w) & (res >= 3)
+    res[old] = 2
     x = (c + 0.5) * src.pitch_mm * xform["scale"] + xform["offset_mm"][0]
     y = (r + 0.5) * src.pitch_mm * xform["scale"] + xform["offset_mm"][1]
     r2, c2 = int(y // dst.pitch_mm), int(x // dst.pitch_mm)
-    h, w = stamp.shape
     top, left = r2 - h // 2, c2 - w // 2
     active = dst.active_mask()
     placed = 0
