@@ -10,6 +10,7 @@ import pytest
 from semsynth.camera import Camera, Pose
 from semsynth.sim import (
     DEMO_POSE,
+    FINE_TO_SEMANTIC,
     SCENE_KINDS,
     KinectNoise,
     SceneObject,
@@ -216,6 +217,10 @@ def test_scene_kinds(kind):
         furniture = [k for k in kinds if k in ("box", "cylinder")]
         if kind == "room":
             assert 2 <= len(furniture) <= 5
+        if kind == "furniture":
+            pieces = [o for o in scene.objects if o.kind != "wall"]
+            assert 1 <= len(pieces) <= 5 and not furniture
+            assert all(o.kind == o.fine_label and o.semantic == FINE_TO_SEMANTIC[o.kind] for o in pieces)
         if kind in ("hole", "stairs_down"):
             assert frame.hole_mask.sum() > 100
             pts = frame.points_ground[frame.hole_mask]
@@ -232,26 +237,34 @@ def test_scene_kinds(kind):
                 sel = frame.instance == stairs[0].index
                 assert frame.hole_mask[sel].all()
         for truth in frame.objects:
-            if truth.kind in ("box", "cylinder"):
+            if truth.kind not in ("wall", "stairs_up", "stairs_down"):
                 seen_objects += truth.n_pixels > 0
                 # the view field rule: placed 0.8-4.0 m ahead
                 assert 0.8 <= truth.centroid_m[2] <= 4.0
-    if kind in ("room",):
+    if kind in ("room", "furniture"):
         assert seen_objects >= 6
 
 
-def test_demo_scene_shows_every_object():
-    scene = demo_scene()
+@pytest.mark.parametrize("furniture", [True, False])
+def test_demo_scene_shows_every_object(furniture):
+    scene = demo_scene(furniture=furniture)
+    assert scene.pose == DEMO_POSE
     frame = render(scene, KINECT, DEMO_POSE, noise=True, seed=0)
     labels = {o.fine_label for o in frame.objects if o.fine_label}
     assert {"chair", "table", "dresser", "stairs"} <= labels
+    assert {o.semantic for o in frame.objects if o.semantic} == {"sit", "put_on", "put_in", "stairs"}
+    if furniture:
+        assert [o.kind for o in scene.objects[:4]] == ["chair", "table", "dresser", "stairs_up"]
+        assert all(o.style for o in scene.objects[:4])
     for truth in frame.objects:
         if truth.kind == "wall":
             continue
         assert truth.n_valid >= 5000, truth
         assert 0.8 <= truth.footprint_m[:, 1].min() and truth.footprint_m[:, 1].max() <= 4.0
-        # the visible part reaches the top of the object (seen from 1.2 m, all are lower)
-        assert truth.visible_height_m == pytest.approx(truth.height_m, abs=0.1)
+        # the visible part reaches the top of the object (seen from 1.2 m, all are lower;
+        # a stair rail is too thin to count in the 90th percentile)
+        if truth.kind != "stairs_up":
+            assert truth.visible_height_m == pytest.approx(truth.height_m, abs=0.1)
     # not a single object is cut by the image border
     border = np.concatenate([frame.instance[0], frame.instance[-1], frame.instance[:, 0], frame.instance[:, -1]])
     walls = {o.index for o in frame.objects if o.kind == "wall"}
@@ -273,3 +286,31 @@ def test_pit_and_stairs_primitives():
 def test_unknown_kind_is_rejected():
     with pytest.raises(ValueError, match="unknown scene kind"):
         make_scene(0, "castle")
+
+
+def test_furniture_scenes_follow_the_style_split():
+    from semsynth import shapes
+
+    assert FINE_TO_SEMANTIC == shapes.SEMANTIC_OF
+    held = make_scene(7, "furniture", styles="held_out", n_objects=4)
+    train = make_scene(7, "furniture", styles="train", n_objects=4)
+    for scene, inside in ((held, True), (train, False)):
+        pieces = [o for o in scene.objects if o.kind != "wall"]
+        assert pieces
+        for o in pieces:
+            assert (o.style in shapes.HELD_OUT[o.fine_label]) == inside
+            assert o.mesh.bounds[0][1] == pytest.approx(0.0, abs=1e-9)  # standing on the floor
+    only = make_scene(3, "room", furniture=True, classes=("chair", "stool"), n_objects=3)
+    assert {o.kind for o in only.objects if o.kind != "wall"} <= {"chair", "stool"}
+    again = make_scene(3, "room", furniture=True, classes=("chair", "stool"), n_objects=3)
+    for a, b in zip(only.objects, again.objects, strict=True):
+        np.testing.assert_array_equal(a.mesh.vertices, b.mesh.vertices)
+    stairs = make_scene(2, "stairs_up", furniture=True)
+    flight = [o for o in stairs.objects if o.kind == "stairs_up"]
+    assert len(flight) == 1 and flight[0].style in shapes.styles("stairs")
+    back_wall_z = stairs.objects[2].mesh.bounds[0][2]
+    assert flight[0].mesh.bounds[1][2] < back_wall_z  # the room holds the whole flight
+    with pytest.raises(ValueError, match="style split"):
+        make_scene(0, "furniture", styles="some")
+    with pytest.raises(ValueError, match="furniture classes"):
+        make_scene(0, "furniture", classes=("throne",))

@@ -29,7 +29,12 @@ FINE_TO_SEMANTIC: dict[str, str] = {
     "bathtub": "bathtub", "toilet": "toilet", "stairs": "stairs",
 }
 
-SCENE_KINDS = ("room", "stairs_up", "stairs_down", "hole", "empty", "no_ground")
+SCENE_KINDS = ("room", "furniture", "stairs_up", "stairs_down", "hole", "empty", "no_ground")
+STYLE_SPLITS = ("all", "train", "held_out")
+
+# The camera the demo renders from: a Kinect v1 on a chest / head mount at 1.2 m, pitched
+# 15 deg down (the brief for `semsynth demo`; the paper's user wears the sensor at chest height).
+DEMO_POSE = Pose(height_m=1.2, pitch_deg=15.0, roll_deg=0.0)
 
 # Horizontal half field of view used to keep objects in view: the kinect1 preset's
 # 2 atan(320 / 582.6) = 57.6 deg, i.e. tan(28.8 deg) = 0.55; 0.45 leaves a margin for yaw.
@@ -49,13 +54,16 @@ class SceneObject:
 
     ``kind``: "box", "cylinder", "wall", "stairs_up", "stairs_down" or a fine furniture class
     ("chair", ...). ``fine_label``: the fine class (ModelNet40 name) when the object stands
-    for one, else None. ``semantic``: the semantic class derived from it.
+    for one, else None. ``semantic``: the semantic class derived from it (stairs either way
+    are "stairs", the network's class; ``kind`` says up or down). ``style``: the
+    ``semsynth.shapes`` style of a procedural piece ("four_legs/solid/none"), else None.
     """
 
     mesh: trimesh.Trimesh
     kind: str
     fine_label: str | None = None
     semantic: str | None = None
+    style: str | None = None
 
     def __post_init__(self) -> None:
         if self.semantic is None and self.fine_label is not None:
@@ -67,13 +75,15 @@ class SceneSpec:
     """A procedural scene: objects (index k = instance id k) and the floor structure.
 
     ``floor`` holds the floor pieces at y = 0 and any surfaces below it (pit walls and
-    bottom); they carry instance id -1. ``seed`` and ``kind`` record how it was made.
+    bottom); they carry instance id -1. ``seed`` and ``kind`` record how it was made;
+    ``pose`` is a camera pose that sees it well (renders may use any other).
     """
 
     objects: list[SceneObject]
     floor: list[trimesh.Trimesh]
     kind: str = "custom"
     seed: int | None = None
+    pose: Pose | None = None  # a camera pose that sees the scene well (the demo's is DEMO_POSE)
     _compiled: CompiledMeshes | None = field(default=None, init=False, repr=False, compare=False)
     _static: list | None = field(default=None, init=False, repr=False, compare=False)
 
@@ -124,6 +134,7 @@ class ObjectTruth:
     visible_centroid_m: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     fine_label: str | None = None
     semantic: str | None = None
+    style: str | None = None
 
 
 @dataclass
@@ -172,10 +183,12 @@ def _footprint(mesh: trimesh.Trimesh) -> np.ndarray:
     return xz[hull.vertices]
 
 
-def _room(rng: np.random.Generator, min_back_m: float = 0.0) -> tuple[list[SceneObject], tuple]:
+def _room(rng: np.random.Generator, min_back_m: float = 0.0,
+          x_span: tuple[float, float] | None = None) -> tuple[list[SceneObject], tuple]:
     """Walls of a rectangular room around the camera; returns them and the floor extent.
 
-    ``min_back_m``: the back wall stands at least this far ahead (so a pit fits in front of it).
+    ``min_back_m``: the back wall stands at least this far ahead (so a pit fits in front of it);
+    ``x_span``: the side walls stand outside this x range (so a wide staircase fits).
     """
     # room 3.5-6 m wide and its back wall 4.2-6 m ahead: ordinary living-room sizes; some
     # scenes put the back wall beyond the Kinect's 4.5 m range on purpose
@@ -183,6 +196,8 @@ def _room(rng: np.random.Generator, min_back_m: float = 0.0) -> tuple[list[Scene
     x_left = -rng.uniform(0.35, 0.65) * width
     x_right = x_left + width
     z_back = max(rng.uniform(4.2, 6.0), min_back_m)
+    if x_span is not None:
+        x_left, x_right = min(x_left, x_span[0] - 0.1), max(x_right, x_span[1] + 0.1)
     z_front = -1.0
     walls = [
         prim.box_between((x_left - _WALL_T_M, 0.0, z_front), (x_left, _WALL_H_M, z_back + _WALL_T_M)),
@@ -254,41 +269,112 @@ def _random_furniture(rng: np.random.Generator, placer: _Placer) -> SceneObject 
     return SceneObject(prim.box(size, spot[0], spot[1], yaw), "box", fine_label=None)
 
 
+def _pick_style(fine: str, split: str, rng: np.random.Generator) -> str:
+    from .. import shapes
+
+    pool = {"all": shapes.styles, "train": shapes.train_styles, "held_out": lambda c: list(shapes.HELD_OUT[c])}
+    options = pool[split](fine)
+    # wall-hung pieces (toilets) need a wall behind them; free-standing placement would float
+    # them mid-room, so scenes leave those styles to the classifier's own data
+    free = [o for o in options if "wall" not in o.split("/")]
+    options = free or options
+    return str(options[int(rng.integers(len(options)))])
+
+
+def _procedural_piece(rng: np.random.Generator, placer: _Placer, classes: tuple[str, ...],
+                      split: str) -> SceneObject | None:
+    """One piece of ``semsynth.shapes`` furniture at a random yaw, placed free of the others
+    (None when it finds no room in the view)."""
+    from .. import shapes
+
+    fine = classes[int(rng.integers(len(classes)))]
+    style = _pick_style(fine, split, rng)
+    mesh = shapes.generate(fine, rng, style)
+    yaw = rng.uniform(-math.pi, math.pi)  # any orientation: rooms face furniture every way
+    v = np.asarray(mesh.vertices)
+    radius = float(np.max(np.hypot(v[:, 0], v[:, 2])))  # centred at x = z = 0 by contract
+    spot = placer.find(radius)
+    if spot is None:
+        return None
+    return SceneObject(prim.place(mesh, spot[0], spot[1], yaw), fine, fine_label=fine, style=style)
+
+
+def _procedural_stairs(rng: np.random.Generator, split: str, x: float, z0: float) -> SceneObject:
+    """A ``semsynth.shapes`` staircase rising away from the camera, its near edge at ``z0``."""
+    from .. import shapes
+
+    style = _pick_style("stairs", split, rng)
+    mesh = shapes.generate("stairs", rng, style)
+    lo, hi = mesh.bounds
+    mesh.apply_translation((x - (lo[0] + hi[0]) / 2.0, 0.0, z0 - lo[2]))
+    return SceneObject(mesh, "stairs_up", fine_label="stairs", style=style)
+
+
 def _stairs_params(rng: np.random.Generator, n_range: tuple[int, int]) -> tuple[int, float, float, float]:
     n = int(rng.integers(n_range[0], n_range[1] + 1))
     # flight width 0.8-1.4 m: residential minimum 0.9 m (IRC R311.7.1) to a wide public flight
     return n, rng.uniform(*_RISE_M), rng.uniform(*_TREAD_M), rng.uniform(0.8, 1.4)
 
 
-def make_scene(seed: int, kind: str = "room", furniture: bool = False, n_objects: int | None = None) -> SceneSpec:
+def make_scene(seed: int, kind: str = "room", furniture: bool = False, n_objects: int | None = None,
+               classes: tuple[str, ...] | None = None, styles: str = "all") -> SceneSpec:
     """A procedural indoor scene of the given ``kind``, the same for the same seed.
 
     * "room": floor, walls, 2-5 furniture-size boxes and cylinders (``n_objects`` to fix it);
-    * "stairs_up": a room with a straight flight going up ahead, plus 0-2 objects;
-    * "stairs_down": a room with a stairwell ahead (a pit with steps going down), plus 0-2 objects;
+    * "furniture": a room with 2-5 pieces of procedural furniture (= "room" with furniture=True;
+      when a big piece such as a bed fills the view, fewer fit: 1-5 then);
+    * "stairs_up": a room with a flight going up ahead, plus 0-2 objects;
+    * "stairs_down": a room with a stairwell ahead (a pit with steps going down), plus 0-2
+      objects; the treads fall away about as fast as the rays, so a camera sees them when
+      pitched down 25 degrees or more (``scene.pose`` is such a pose);
     * "hole": a room with a rectangular drop 0.3-1.2 m deep ahead, plus 0-2 objects;
     * "empty": a floor only;
     * "no_ground": a wall filling the view 0.9-1.3 m ahead and no floor at all.
 
-    ``furniture`` is reserved for the procedural furniture of ``semsynth.shapes``.
+    ``furniture``: the objects (and the flight of "stairs_up") are ``semsynth.shapes``
+    furniture of the fine ``classes`` (default: all but stairs) in ``styles`` "all", "train"
+    or "held_out" (the classifier's split), with fine_label, semantic class and style set;
+    otherwise boxes and cylinders of furniture size.
     """
     if kind not in SCENE_KINDS:
         raise ValueError(f"unknown scene kind {kind!r} (known: {', '.join(SCENE_KINDS)})")
+    if styles not in STYLE_SPLITS:
+        raise ValueError(f"unknown style split {styles!r} (known: {', '.join(STYLE_SPLITS)})")
+    recorded_kind = kind
+    if kind == "furniture":
+        kind, furniture = "room", True
+    if furniture:
+        from .. import shapes
+
+        pool = tuple(classes) if classes else tuple(c for c in shapes.FINE_CLASSES if c != "stairs")
+        unknown = [c for c in pool if c not in shapes.FINE_CLASSES]
+        if unknown:
+            raise ValueError(f"unknown furniture classes {unknown} (known: {', '.join(shapes.FINE_CLASSES)})")
     rng = np.random.default_rng(seed)
+    pose = Pose(1.2, 30.0 if kind == "stairs_down" else DEMO_POSE.pitch_deg, 0.0)
     big = (-10.0, 10.0, -2.0, 12.0)
     if kind == "empty":
-        return SceneSpec(objects=[], floor=prim.floor_with_hole(big, None), kind=kind, seed=seed)
+        return SceneSpec(objects=[], floor=prim.floor_with_hole(big, None), kind=kind, seed=seed, pose=pose)
     if kind == "no_ground":
         z = rng.uniform(0.9, 1.3)
         wall = prim.box_between((-20.0, -20.0, z), (20.0, 20.0, z + _WALL_T_M))
-        return SceneSpec(objects=[SceneObject(wall, "wall")], floor=[], kind=kind, seed=seed)
+        return SceneSpec(objects=[SceneObject(wall, "wall")], floor=[], kind=kind, seed=seed, pose=pose)
 
     hole = None
     below: list[trimesh.Trimesh] = []
     extra: list[SceneObject] = []
     reserved: list[tuple[float, float, float]] = []
     min_back = 0.0
-    if kind == "stairs_up":
+    x_span = None
+    if kind == "stairs_up" and furniture:
+        z0 = rng.uniform(1.6, 2.6)
+        stairs = _procedural_stairs(rng, styles, rng.uniform(-0.3, 0.3), z0)
+        extra.append(stairs)
+        lo, hi = stairs.mesh.bounds
+        centre = (lo + hi) / 2.0
+        reserved.append((centre[0], centre[2], 0.5 * math.hypot(hi[0] - lo[0], hi[2] - lo[2])))
+        min_back, x_span = hi[2] + 0.2, (lo[0], hi[0])
+    elif kind == "stairs_up":
         n, rise, tread, width = _stairs_params(rng, (3, 8))
         z0 = rng.uniform(1.6, 2.6)
         x = rng.uniform(-0.3, 0.3)
@@ -318,7 +404,7 @@ def make_scene(seed: int, kind: str = "room", furniture: bool = False, n_objects
             extra.append(SceneObject(mesh, "stairs_down", fine_label="stairs"))
         reserved.append((x, z0 + length / 2, 0.5 * math.hypot(width, length)))
         min_back = z0 + length + 0.3
-    objects, extent = _room(rng, min_back)
+    objects, extent = _room(rng, min_back, x_span)
     objects += extra
     placer = _Placer(rng, extent)
     for spot in reserved:
@@ -327,19 +413,25 @@ def make_scene(seed: int, kind: str = "room", furniture: bool = False, n_objects
         count = int(rng.integers(2, 6)) if n_objects is None else int(n_objects)
     else:
         count = int(rng.integers(0, 3)) if n_objects is None else int(n_objects)
-    for _ in range(count):
-        obj = _random_furniture(rng, placer)
-        if obj is not None:
-            objects.append(obj)
+    if furniture:
+        placed = 0
+        for _ in range(10 * count):  # big pieces (beds, L sofas) often find no room: draw again
+            if placed == count:
+                break
+            obj = _procedural_piece(rng, placer, pool, styles)
+            if obj is not None:
+                objects.append(obj)
+                placed += 1
+    else:
+        for _ in range(count):
+            obj = _random_furniture(rng, placer)
+            if obj is not None:
+                objects.append(obj)
     floor = prim.floor_with_hole(extent, hole) + below
-    return SceneSpec(objects=objects, floor=floor, kind=kind, seed=seed)
+    return SceneSpec(objects=objects, floor=floor, kind=recorded_kind, seed=seed, pose=pose)
 
 
 # --------------------------------------------------------------------------- the demo scene
-
-# The camera the demo renders from: a Kinect v1 on a chest / head mount at 1.2 m, pitched
-# 15 deg down (the brief for `semsynth demo`; the paper's user wears the sensor at chest height).
-DEMO_POSE = Pose(height_m=1.2, pitch_deg=15.0, roll_deg=0.0)
 
 
 def _chair_like(x: float, z: float, yaw: float) -> trimesh.Trimesh:
@@ -366,22 +458,58 @@ def _table_like(x: float, z: float, yaw: float, size=(1.0, 0.74, 0.6)) -> trimes
     return prim.place(trimesh.util.concatenate(parts), x, z, yaw)
 
 
-def demo_scene() -> SceneSpec:
+def _fitting_piece(fine: str, style: str, min_extent: tuple[float, float, float],
+                   max_extent: tuple[float, float, float], seed: int) -> trimesh.Trimesh:
+    """The first ``semsynth.shapes`` piece (seeds seed, seed + 1, ...) whose bounding box lies
+    between ``min_extent`` and ``max_extent`` (x, y, z), so the demo's layout holds whatever
+    ranges the generator draws."""
+    from .. import shapes
+
+    low, high = np.asarray(min_extent), np.asarray(max_extent)
+    for k in range(500):
+        mesh = shapes.generate(fine, np.random.default_rng(seed + k), style)
+        if np.all(mesh.extents <= high) and np.all(mesh.extents >= low):
+            return mesh
+    raise RuntimeError(f"no {fine} of style {style} fits {min_extent}-{max_extent}")  # pragma: no cover
+
+
+def demo_scene(furniture: bool = True) -> SceneSpec:
     """The fixed scene of `semsynth demo`: a chair, a table, a dresser and a flight of stairs up.
 
     Everything lies 1.6-4.0 m ahead, inside both the paper's 0.8-4.0 m view field and the
-    image of a kinect1 camera at :data:`DEMO_POSE`; a wall on the left and one behind.
+    image of a kinect1 camera at :data:`DEMO_POSE` (``scene.pose``); a wall on the left and
+    one behind. ``furniture``: ``semsynth.shapes`` pieces of fixed styles and seeds (styles
+    the classifier trains on); False gives the same layout built from boxes.
     """
-    objects = [
-        SceneObject(_chair_like(-0.55, 2.0, math.radians(25)), "chair", fine_label="chair"),
-        SceneObject(_table_like(0.55, 2.45, math.radians(-10)), "table", fine_label="table"),
-        SceneObject(prim.box((1.0, 0.9, 0.45), -1.05, 3.35, math.radians(15)), "dresser", fine_label="dresser"),
-        SceneObject(prim.stairs_up(4, 0.17, 0.28, 0.9, 1.0, 2.8, 0.0), "stairs_up", fine_label="stairs"),
+    if furniture:
+        chair = prim.place(_fitting_piece("chair", "four_legs/solid/none", (0.4, 0.8, 0.4), (0.6, 1.0, 0.6), 1), -0.55, 2.0,
+                           math.radians(180 + 30))
+        table = prim.place(_fitting_piece("table", "rect/legs4", (0.9, 0.7, 0.6), (1.3, 0.8, 0.85), 2), 0.55, 2.45,
+                           math.radians(-10))
+        dresser = prim.place(_fitting_piece("dresser", "drawers/plinth/plain", (0.8, 0.8, 0.4), (1.2, 1.1, 0.6),
+                                                3), -1.1, 3.4,
+                             math.radians(180 - 15))
+        flight = _fitting_piece("stairs", "straight/closed/one", (0.7, 0.5, 0.8), (1.0, 1.9, 1.2), 4)
+        lo, hi = flight.bounds
+        flight.apply_translation((1.0 - (lo[0] + hi[0]) / 2.0, 0.0, 2.8 - lo[2]))
+        styles = ["four_legs/solid/none", "rect/legs4", "drawers/plinth/plain", "straight/closed/one"]
+        kinds = ["chair", "table", "dresser", "stairs_up"]
+    else:
+        chair = _chair_like(-0.55, 2.0, math.radians(25))
+        table = _table_like(0.55, 2.45, math.radians(-10))
+        dresser = prim.box((1.0, 0.9, 0.45), -1.05, 3.35, math.radians(15))
+        flight = prim.stairs_up(4, 0.17, 0.28, 0.9, 1.0, 2.8, 0.0)
+        styles = [None] * 4
+        kinds = ["box", "box", "box", "stairs_up"]
+    fines = ["chair", "table", "dresser", "stairs"]
+    objects = [SceneObject(m, k, fine_label=f, style=st)
+               for m, k, f, st in zip([chair, table, dresser, flight], kinds, fines, styles, strict=True)]
+    objects += [
         SceneObject(prim.box_between((-2.1, 0.0, -1.0), (-2.0, _WALL_H_M, 4.4)), "wall"),
         SceneObject(prim.box_between((-2.1, 0.0, 4.3), (2.5, _WALL_H_M, 4.4)), "wall"),
     ]
     floor = prim.floor_with_hole((-2.0, 2.5, -1.0, 4.3), None)
-    return SceneSpec(objects=objects, floor=floor, kind="demo", seed=None)
+    return SceneSpec(objects=objects, floor=floor, kind="demo", seed=None, pose=DEMO_POSE)
 
 
 # --------------------------------------------------------------------------- rendering
@@ -419,7 +547,7 @@ def _object_truth(scene: SceneSpec, hits, camera: Camera, pose: Pose, instance: 
             index=k, kind=obj.kind, height_m=float(hi[1]), footprint_m=hull.copy(),
             centroid_m=(lo + hi) / 2.0, n_pixels=n, n_valid=int(n_valid[k]),
             min_y_m=float(lo[1]), visible_height_m=vis_h, visible_centroid_m=vis_c,
-            fine_label=obj.fine_label, semantic=obj.semantic,
+            fine_label=obj.fine_label, semantic=obj.semantic, style=obj.style,
         ))
     return out
 
