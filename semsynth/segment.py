@@ -1,0 +1,250 @@
+"""Segmentation of the occupied space into coarse objects.
+
+Two methods with one result type:
+
+* ``"dbscan"``: the paper's method as in the authors' code: a 10 mm voxel-downsampled
+  cloud (voxel centroids, like Open3D's ``voxel_down_sample``) clustered by
+  scikit-learn's DBSCAN with eps = 0.05 m and min_samples = 60; every pixel takes the
+  label of its voxel (DBSCAN noise = -1).
+* ``"fast"`` (default): connected components on the organised depth grid. The image is
+  cut into ``block`` x ``block`` pixel blocks; each block with occupied pixels is
+  represented by the mean of its points; neighbouring blocks (8-neighbourhood, plus
+  blocks two apart so that a dropped block of Kinect pixels does not cut an object in
+  two) are joined when their representatives are closer than eps plus the expected
+  spacing of the blocks at that range. The components are found by
+  ``scipy.sparse.csgraph``; each pixel takes its block's label, except that in a block
+  whose points spread wider than ``pixel_eps`` (one that straddles a depth edge) the
+  pixels farther than that from the block mean stay unlabelled rather than join the
+  wrong object. Segments with fewer than
+  ``min_pixels`` pixels are dropped.
+
+Both join surfaces closer than 5 cm and split those farther apart, so they find the
+same segments on typical frames; :func:`agreement` measures how well.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class SegmentParams:
+    """Settings of both methods (DBSCAN values from the authors' code)."""
+
+    eps_m: float = 0.05  # DBSCAN neighbourhood radius: 0.05 m (authors' code)
+    min_samples: int = 60  # DBSCAN core-point count (authors' code)
+    voxel_m: float = 0.01  # voxel size of the downsampling: 10 mm (authors' code)
+    # fast method: block size in pixels; 4 px at 2.5 m is 17 mm, about the authors'
+    # 10 mm voxel at the ranges where objects sit, and makes the graph 16x smaller.
+    block: int = 4
+    # focal length (px) used for the expected spacing of neighbouring blocks; the
+    # Kinect v1's 582.6 px (camera.KINECT1). Only scales a tolerance.
+    focal_px: float = 582.6
+    # a pixel keeps its block's label when within this distance of the block mean (m):
+    # a block holds points at most ~block * 7 mm apart on a surface at 4 m, so 0.1 m
+    # only rejects the pixels of a block that straddles a depth edge.
+    pixel_eps_m: float = 0.10
+    # Smallest segment kept by the fast method (pixels): ~0.01 m^2 of surface at 2.5 m
+    # (a pixel is 4.3 mm there); DBSCAN at min_samples 60 over 10 mm voxels cannot form
+    # clusters much smaller than ~60 cm^2 either.
+    min_pixels: int = 400
+
+
+@dataclass
+class Segmentation:
+    """Per-pixel segment labels: -1 none, 0..n_segments-1, ordered by size (largest first)."""
+
+    labels: np.ndarray
+    method: str
+    n_segments: int
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """How well two label images agree (over pixels labelled by either)."""
+
+    ari: float  # adjusted Rand index, unlabelled (-1) counted as a class of its own
+    matched_iou: float  # size-weighted mean over segments of A of their best IoU in B
+    n_a: int
+    n_b: int
+
+
+def _check(points_ground: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    if not isinstance(points_ground, np.ndarray) or points_ground.ndim != 3 or points_ground.shape[2] != 3:
+        raise InputError(f"points must be an (H, W, 3) array, got shape {getattr(points_ground, 'shape', None)}")
+    occupied = np.asarray(occupied, dtype=bool)
+    if occupied.shape != points_ground.shape[:2]:
+        raise InputError(f"occupied mask is {occupied.shape}, points are {points_ground.shape[:2]}")
+    # a point is NaN in all three coordinates or none (camera.backproject, Pose.to_ground)
+    return occupied & np.isfinite(points_ground[..., 1])
+
+
+def _relabel(labels: np.ndarray, min_pixels: int) -> tuple[np.ndarray, int]:
+    """Renumber labels 0..K-1 by decreasing size, dropping segments under min_pixels."""
+    flat = labels.ravel()
+    valid = flat >= 0
+    if not valid.any():
+        return np.full(labels.shape, -1, dtype=np.int32), 0
+    counts = np.bincount(flat[valid])
+    order = np.argsort(-counts, kind="stable")
+    keep = order[counts[order] >= max(1, min_pixels)]
+    lut = np.full(counts.size, -1, dtype=np.int32)
+    lut[keep] = np.arange(keep.size, dtype=np.int32)
+    out = np.full(flat.shape, -1, dtype=np.int32)
+    out[valid] = lut[flat[valid]]
+    return out.reshape(labels.shape), int(keep.size)
+
+
+def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.ndarray, int]:
+    """Labels (H, W) int32 0..K-1 by decreasing size (-1 none) and K."""
+    h, w = occ.shape
+    b = max(1, int(p.block))
+    hb, wb = -(-h // b), -(-w // b)
+    occ_u8 = occ.view(np.uint8)
+    pp = np.zeros((hb * b, wb * b, 3), dtype=np.float32)
+    cv2.copyTo(points, occ_u8, pp[:h, :w])
+    oo = np.zeros((hb * b, wb * b), dtype=np.float32)
+    oo[:h, :w] = occ
+    # block means by area averaging (cv2 sums a block and divides by its size)
+    mean_p = cv2.resize(pp, (wb, hb), interpolation=cv2.INTER_AREA)
+    frac = cv2.resize(oo, (wb, hb), interpolation=cv2.INTER_AREA)
+    has = frac > 0
+    n = int(has.sum())
+    if n == 0:
+        return np.full((h, w), -1, dtype=np.int32), 0
+    rep = np.full((hb, wb, 3), np.nan, dtype=np.float32)
+    rep[has] = mean_p[has] / frac[has][:, None]
+    # expected spacing of neighbouring blocks on a surface: block * range / focal; the
+    # range is approximated by the horizontal distance (exact enough for a tolerance)
+    spacing = (b / p.focal_px) * np.hypot(rep[..., 0], rep[..., 2])
+    ids = np.full((hb, wb), -1, dtype=np.int64)
+    ids[has] = np.arange(n)
+    rows, cols = [], []
+    for dr, dc, k in ((0, 1, 1), (1, 0, 1), (1, 1, 1.5), (1, -1, 1.5), (0, 2, 2), (2, 0, 2)):
+        r1 = hb - dr
+        c0, c1 = max(0, -dc), wb - max(0, dc)
+        diff = rep[:r1, c0:c1] - rep[dr:r1 + dr, c0 + dc:c1 + dc]
+        d2 = np.einsum("ijk,ijk->ij", diff, diff)
+        thr = p.eps_m + k * spacing[:r1, c0:c1]
+        with np.errstate(invalid="ignore"):
+            ok = d2 < thr * thr
+        rows.append(ids[:r1, c0:c1][ok])
+        cols.append(ids[dr:r1 + dr, c0 + dc:c1 + dc][ok])
+    ra, ca = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(ra.size, dtype=np.int8), (ra, ca)), shape=(n, n)).tocsr()
+    n_comp, comp = connected_components(graph, directed=False)
+    # sizes in pixels, relabel by decreasing size, drop small ones (on blocks: cheap)
+    px = np.rint(frac[has] * b * b).astype(np.int64)
+    size = np.bincount(comp, weights=px, minlength=n_comp)
+    order = np.argsort(-size, kind="stable")
+    keep = order[size[order] >= max(1, p.min_pixels)]
+    lut = np.full(n_comp, -1, dtype=np.int32)
+    lut[keep] = np.arange(keep.size, dtype=np.int32)
+    block_label = np.full((hb, wb), -1, dtype=np.int32)
+    block_label[has] = lut[comp]
+    # per pixel: its block's label; in the few blocks whose points spread wider than
+    # pixel_eps (a block across a depth edge), only the pixels near the block mean keep it
+    lab = cv2.resize(block_label, (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
+    mean_sq = cv2.resize(pp * pp, (wb, hb), interpolation=cv2.INTER_AREA)
+    var = np.zeros((hb, wb), dtype=np.float32)
+    var[has] = (mean_sq[has] / frac[has][:, None]).sum(axis=1) - (rep[has] ** 2).sum(axis=1)
+    mixed = var > np.float32((p.pixel_eps_m / 2) ** 2)
+    if mixed.any():
+        mixed_px = cv2.resize(mixed.view(np.uint8), (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
+        rr, cc = np.nonzero(mixed_px[:h, :w] & occ_u8)
+        d2 = ((points[rr, cc] - rep[rr // b, cc // b]) ** 2).sum(axis=1)
+        far = d2 >= p.pixel_eps_m ** 2
+        lab[rr[far], cc[far]] = -1
+    lab[:h, :w][~occ] = -1
+    return lab[:h, :w], int(keep.size)
+
+
+def _dbscan(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> np.ndarray:
+    from sklearn.cluster import DBSCAN
+
+    h, w = occ.shape
+    out = np.full(h * w, -1, dtype=np.int64)
+    idx = np.flatnonzero(occ.ravel())
+    if idx.size == 0:
+        return out.reshape(h, w)
+    pts = points.reshape(-1, 3)[idx].astype(np.float64)
+    keys = np.floor(pts / p.voxel_m).astype(np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    _, inverse = np.unique(flat, return_inverse=True)
+    n_vox = int(inverse.max()) + 1
+    cnt = np.bincount(inverse, minlength=n_vox).astype(np.float64)
+    cent = np.stack([np.bincount(inverse, weights=pts[:, i], minlength=n_vox) for i in range(3)], axis=1)
+    cent /= cnt[:, None]
+    vox_label = DBSCAN(eps=p.eps_m, min_samples=p.min_samples).fit_predict(cent)
+    out[idx] = vox_label[inverse]
+    return out.reshape(h, w)
+
+
+def segment(
+    points_ground: np.ndarray,
+    occupied: np.ndarray,
+    method: str = "fast",
+    params: SegmentParams | None = None,
+) -> Segmentation:
+    """Split the occupied pixels of an organised ground-frame cloud into segments."""
+    if method not in ("fast", "dbscan"):
+        raise InputError(f"unknown segmentation method {method!r} (known: fast, dbscan)")
+    params = params or SegmentParams()
+    occ = _check(points_ground, occupied)
+    pts = points_ground.astype(np.float32, copy=False)
+    if method == "fast":
+        labels, k = _fast(pts, occ, params)
+    else:
+        raw = _dbscan(pts, occ, params)
+        labels, k = _relabel(raw, 1)
+    return Segmentation(labels=labels, method=method, n_segments=k)
+
+
+def _contingency(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    a = np.asarray(a).ravel().astype(np.int64)
+    b = np.asarray(b).ravel().astype(np.int64)
+    if a.shape != b.shape:
+        raise InputError(f"label images differ in size: {a.size} vs {b.size} pixels")
+    sel = (a >= 0) | (b >= 0)
+    a, b = a[sel] + 1, b[sel] + 1  # 0 = unlabelled
+    na, nb = (int(a.max()) + 1, int(b.max()) + 1) if a.size else (1, 1)
+    table = np.bincount(a * nb + b, minlength=na * nb).reshape(na, nb)
+    return table, table.sum(axis=1), table.sum(axis=0)
+
+
+def agreement(labels_a: np.ndarray, labels_b: np.ndarray) -> Agreement:
+    """Adjusted Rand index and matched IoU between two label images (-1 = none).
+
+    Only pixels labelled in at least one image count, so two segmentations of a frame
+    that is mostly floor are not called similar just for agreeing on the floor.
+    """
+    table, ra, cb = _contingency(labels_a, labels_b)
+    n = float(table.sum())
+    n_a, n_b = table.shape[0] - 1, table.shape[1] - 1
+    if n == 0:
+        return Agreement(ari=1.0, matched_iou=1.0, n_a=0, n_b=0)
+    comb = lambda x: x * (x - 1) / 2.0  # noqa: E731
+    sum_ij = comb(table.astype(np.float64)).sum()
+    sum_a, sum_b = comb(ra.astype(np.float64)).sum(), comb(cb.astype(np.float64)).sum()
+    expected = sum_a * sum_b / comb(n) if n > 1 else 0.0
+    max_index = (sum_a + sum_b) / 2.0
+    ari = 1.0 if max_index == expected else float((sum_ij - expected) / (max_index - expected))
+    if n_a == 0:
+        miou = 1.0 if n_b == 0 else 0.0
+    else:
+        inter = table[1:, 1:].astype(np.float64)
+        union = ra[1:, None] + cb[None, 1:] - inter
+        with np.errstate(invalid="ignore", divide="ignore"):
+            iou = np.where(union > 0, inter / union, 0.0)
+        best = iou.max(axis=1) if n_b else np.zeros(n_a)
+        miou = float((best * ra[1:]).sum() / max(1, ra[1:].sum()))
+    return Agreement(ari=ari, matched_iou=miou, n_a=n_a, n_b=n_b)
