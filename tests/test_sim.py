@@ -314,3 +314,23 @@ def test_furniture_scenes_follow_the_style_split():
         make_scene(0, "furniture", styles="some")
     with pytest.raises(ValueError, match="furniture classes"):
         make_scene(0, "furniture", classes=("throne",))
+
+
+def test_disparity_quantization_matches_the_kinect_step():
+    """Steps of z^2 / (8 f b): about 11.4 mm at 2 m for the kinect1 focal length."""
+    floor = floor_only()
+    pose = Pose(1.2, 15.0, 0.0)
+    model = KinectNoise(quantization="disparity")
+    frame = render(floor, KINECT, pose, noise=True, seed=3, sensor=model)
+    values = np.unique(np.round(frame.depth[frame.valid] * 1000.0).astype(int))
+    for z in (1.8, 2.5, 3.2):
+        near = values[np.abs(values - z * 1000) < 80]
+        step = z * z / (8 * KINECT.fx * 0.075) * 1000
+        assert len(near) >= 5
+        assert np.median(np.diff(near)) == pytest.approx(step, abs=1.0)
+    # millimetre mode: every millimetre occurs
+    mm = render(floor, KINECT, pose, noise=True, seed=3)
+    values = np.unique(np.round(mm.depth[mm.valid] * 1000.0).astype(int))
+    assert np.median(np.diff(values[np.abs(values - 2500) < 80])) == 1
+    with pytest.raises(ValueError, match="quantization"):
+        render(floor, SMALL, pose, sensor=KinectNoise(quantization="bits"))

@@ -30,6 +30,13 @@ class KinectNoise:
     sigma_coeff: float = 1.425e-3
     # OpenNI / libfreenect deliver depth in whole millimetres
     quantum_m: float = 1e-3
+    # "mm": whole millimetres only (the issue's model). "disparity": first round to the
+    # sensor's 1/8-pixel disparity steps, so the depth step grows as z^2 / (8 f b); measured
+    # here on ../shared/data/real/kinect_chair_depth.png: steps of 6-7, 11-12 and 18-19 mm at
+    # 1.5, 2.0 and 2.5 m against 6.4, 11.4 and 17.9 mm predicted with f = 582.6 px, b = 7.5 cm
+    quantization: str = "mm"
+    # the Kinect v1 matches its pattern to 1/8 pixel (Khoshelham & Elberink 2012, section 2.2)
+    disparity_step_px: float = 0.125
     # Kinect v1 practical range, Khoshelham & Elberink 2012 (0.5-5 m) and Microsoft's
     # "default range" 0.8-4.0 m; the issue brief asks for ~0.5-4.5 m
     min_range_m: float = 0.5
@@ -98,11 +105,28 @@ def apply_range(depth: np.ndarray, model: KinectNoise) -> np.ndarray:
     return out
 
 
-def quantize(depth: np.ndarray, quantum_m: float) -> np.ndarray:
-    """Round to the sensor's depth step (NaN stays NaN)."""
-    if quantum_m <= 0:
-        return depth
-    return (np.round(depth / quantum_m) * quantum_m).astype(depth.dtype, copy=False)
+def quantize(depth: np.ndarray, model: KinectNoise | float, camera: Camera | None = None) -> np.ndarray:
+    """Round to the sensor's output steps (NaN stays NaN).
+
+    ``model`` a :class:`KinectNoise` (its ``quantization`` mode) or a bare step in metres.
+    In "disparity" mode the depth is first snapped to z = f b / (k s) for whole k (s the
+    disparity step in pixels), which needs the ``camera``'s focal length.
+    """
+    if not isinstance(model, KinectNoise):
+        model = KinectNoise(quantum_m=float(model))
+    if model.quantization not in ("mm", "disparity"):
+        raise ValueError(f"unknown quantization {model.quantization!r} (known: mm, disparity)")
+    out = depth
+    if model.quantization == "disparity":
+        if camera is None:
+            raise ValueError("disparity quantization needs the camera (its focal length)")
+        fbs = np.float32(camera.fx * model.baseline_m / model.disparity_step_px)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            steps = np.round(fbs / out)
+            out = np.where(steps > 0, fbs / steps, np.nan).astype(depth.dtype, copy=False)
+    if model.quantum_m <= 0:
+        return out
+    return (np.round(out / model.quantum_m) * model.quantum_m).astype(depth.dtype, copy=False)
 
 
 def kinect_noise(depth: np.ndarray, camera: Camera, rng: np.random.Generator, model: KinectNoise,

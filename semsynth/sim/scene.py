@@ -39,8 +39,6 @@ DEMO_POSE = Pose(height_m=1.2, pitch_deg=15.0, roll_deg=0.0)
 # Horizontal half field of view used to keep objects in view: the kinect1 preset's
 # 2 atan(320 / 582.6) = 57.6 deg, i.e. tan(28.8 deg) = 0.55; 0.45 leaves a margin for yaw.
 _VIEW_SLOPE = 0.45
-# Pass-through window of the paper's pipeline (0.8-4.0 m); objects are placed inside it.
-_VIEW_NEAR_M, _VIEW_FAR_M = 0.8, 4.0
 # Wall height 2.5 m and thickness 0.1 m: common residential values (Neufert, Architects' Data).
 _WALL_H_M, _WALL_T_M = 2.5, 0.1
 # Stair geometry: riser 0.15-0.19 m and tread 0.25-0.32 m span residential and public
@@ -236,6 +234,11 @@ class _Placer:
         self.taken.append((x, z, r))
 
     def find(self, radius: float, z_range: tuple[float, float] = (1.3, 3.7), tries: int = 60):
+        """A free spot (x, z) for a footprint of ``radius``, or None after ``tries`` draws.
+
+        Centres 1.3-3.7 m ahead keep objects inside the paper's 0.8-4.0 m pass-through window
+        and past the floor's first visible row for a camera at 1.2 m pitched 15 deg (1.57 m).
+        """
         x0, x1, _, z_back = self.extent
         for _ in range(tries):
             z = self.rng.uniform(*z_range)
@@ -558,7 +561,8 @@ def render(scene: SceneSpec, camera: Camera, pose: Pose, noise: bool = True, see
     """Ray-cast one depth frame of ``scene`` and its ground truth.
 
     ``noise``: apply the Kinect v1 model (axial noise, shadows, edge and random dropout).
-    ``quantized``: round to the sensor's millimetre step; None = only when ``noise``.
+    ``quantized``: round to the sensor's output steps (whole mm, or disparity steps when
+    ``sensor.quantization == "disparity"``); None = only when ``noise``.
     ``range_limits``: no reading outside the sensor range (0.5-4.5 m), noisy or not.
     ``seed`` drives the noise only; the same inputs give the same frame.
     """
@@ -571,7 +575,7 @@ def render(scene: SceneSpec, camera: Camera, pose: Pose, noise: bool = True, see
     else:
         depth = exact.copy()
     if quantized if quantized is not None else noise:
-        depth = quantize(depth, sensor.quantum_m)
+        depth = quantize(depth, sensor, camera)
     if range_limits:
         depth = apply_range(depth, sensor)
     # per-part flags with a trailing entry for "no hit" (owner -1 picks it)
