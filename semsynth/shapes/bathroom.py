@@ -107,7 +107,7 @@ def toilet(rng: np.random.Generator, style: str) -> trimesh.Trimesh:
             b.rod((0, y_rim, z_back), (0, ty, z_back - td / 2), 0.02)
         if mount == "wall":
             b.box(0, 0, z_back - td / 2, tw, ty, td * 0.8)
-    elif mount == "wall" and rng.random() < 0.5:  # visible flush plate on a boxed-in frame
+    elif mount == "wall":  # the boxed-in frame that carries a wall-hung bowl (down to the floor)
         b.box(0, 0, z_back - 0.08, u(rng, 0.4, 0.6), u(rng, 0.8, 1.1), 0.12)
     return b.mesh()
 

@@ -32,6 +32,12 @@ def ground_to_zup(points: np.ndarray) -> np.ndarray:
     return np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1)
 
 
+def zup_to_ground(points: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`ground_to_zup`."""
+    p = np.asarray(points, dtype=np.float32)
+    return np.stack([p[..., 0], p[..., 2], -p[..., 1]], axis=-1)
+
+
 def whole_cloud(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` points uniform on the surface (area-weighted), classifier frame."""
     pts, _ = trimesh.sample.sample_surface(mesh, n, seed=int(rng.integers(2**31)))
@@ -51,6 +57,10 @@ class ScanParams:
     axial_noise: float = 1.425e-3  # sigma = k z^2 (brief / Khoshelham & Elberink 2012)
     lateral_px: float = 0.8  # lateral noise in pixels (edge blur of the structured light pattern)
     floor_cut_m: tuple[float, float] = (0.0, 0.08)  # points this close to the floor go with the ground
+    # ... and sometimes far more: measured here, the ground stage takes the real frame's chair
+    # legs up to 0.19 m (shared/data/real, segment of the chair)
+    deep_floor_cut_m: tuple[float, float] = (0.08, 0.22)
+    deep_floor_cut_p: float = 0.35
 
 
 def _look_at(eye: np.ndarray, target: np.ndarray, roll: float) -> np.ndarray:
@@ -140,7 +150,8 @@ def _scan_once(mesh, rng, p: ScanParams, lo, hi, radius) -> np.ndarray | None:
         rel[idx] *= (1.0 + rng.uniform(0.02, 0.2, k) / np.maximum(z[idx], 0.5))[:, None]
     pts = rel + eye
     # the ground segmentation takes the lowest centimetres
-    pts = pts[pts[:, 1] > rng.uniform(*p.floor_cut_m)]
+    cut = rng.uniform(*(p.deep_floor_cut_m if rng.random() < p.deep_floor_cut_p else p.floor_cut_m))
+    pts = pts[pts[:, 1] > cut]
     # a neighbour or the segmentation splits a side off: keep one side of a vertical plane
     if rng.random() < 0.2 and len(pts) > 50:
         ang = rng.uniform(0, 2 * math.pi)
