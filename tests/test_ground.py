@@ -1,0 +1,180 @@
+"""Ground detection against semsynth.sim ground truth, plus edge cases and random input."""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from semsynth import ground
+from semsynth.camera import Camera, Pose
+from semsynth.errors import InputError
+from semsynth.sim import make_scene, render
+
+CAM = Camera.preset("kinect1")
+# level, pitched, steeply pitched and rolled: the range the brief asks for
+POSES = [Pose(0.9, 0.0, 0.0), Pose(1.2, 20.0, 5.0), Pose(1.5, 45.0, 10.0), Pose(1.3, 30.0, -10.0)]
+
+
+@functools.cache
+def frame(kind: str, seed: int, pose: Pose, noise: bool):
+    return render(make_scene(seed, kind=kind), CAM, pose, noise=noise, seed=seed)
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / max(1, (a | b).sum()))
+
+
+def ground_iou(fr, res) -> float:
+    # the stage sees only readings inside the pass-through range (paper: 0.8-4.0 m)
+    return iou(res.mask, fr.ground_mask & res.in_range)
+
+
+@pytest.mark.parametrize("pose", POSES, ids=lambda p: f"p{p.pitch_deg:g}r{p.roll_deg:g}")
+@pytest.mark.parametrize("noise", [False, True], ids=["exact", "noisy"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_dcgd_ground_mask_and_pose_on_sim_rooms(pose, noise, seed):
+    fr = frame("room", seed, pose, noise)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM)
+    assert res.found and res.estimated and res.method == "dcgd"
+    assert ground_iou(fr, res) >= 0.9
+    est = res.pose
+    assert abs(est.height_m - pose.height_m) < 0.02
+    assert abs(est.pitch_deg - pose.pitch_deg) < 1.0
+    assert abs(est.roll_deg - pose.roll_deg) < 1.0
+    # the plane is the pose's plane, unit normal pointing up (camera above it)
+    assert np.isclose(np.linalg.norm(res.plane[:3]), 1.0) and res.plane[3] > 0
+    assert not (res.mask & res.hole_mask).any()
+
+
+@pytest.mark.parametrize("pose", POSES[1:], ids=lambda p: f"p{p.pitch_deg:g}")
+def test_ransac_baseline_on_pitched_rooms(pose):
+    fr = frame("room", 0, pose, True)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM, method="ransac")
+    assert res.found and res.method == "ransac"
+    assert ground_iou(fr, res) >= 0.9
+    assert abs(res.pose.height_m - pose.height_m) < 0.03
+
+
+def test_known_pose_is_used_as_given():
+    pose = POSES[1]
+    fr = frame("room", 1, pose, True)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM, pose=pose)
+    assert res.found and not res.estimated and res.pose == pose
+    assert np.allclose(res.plane, pose.floor_plane_cam())
+    assert ground_iou(fr, res) >= 0.9
+    # a wrong IMU height moves every floor pixel off the plane: no ground, a warning
+    wrong = Pose(pose.height_m + 0.5, pose.pitch_deg, pose.roll_deg)
+    bad = ground.detect_ground(CAM.backproject(fr.depth), CAM, pose=wrong)
+    assert not bad.found and not bad.mask.any() and bad.warnings
+
+
+@pytest.mark.parametrize("pose", [POSES[0], POSES[2]], ids=["level", "pitched"])
+def test_no_ground_scene_reports_not_found(pose):
+    fr = frame("no_ground", 0, pose, True)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM)
+    assert not res.found
+    assert not res.mask.any() and not res.hole_mask.any()
+    assert any("no ground" in w for w in res.warnings)
+
+
+@pytest.mark.parametrize("kind", ["hole", "stairs_down"])
+@pytest.mark.parametrize("pose", POSES[1:3], ids=lambda p: f"p{p.pitch_deg:g}")
+def test_drop_off_is_reported_as_holes(kind, pose):
+    fr = frame(kind, 0, pose, True)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM)
+    assert res.found and abs(res.pose.height_m - pose.height_m) < 0.02
+    y = fr.points_ground[..., 1]
+    with np.errstate(invalid="ignore"):
+        deep = fr.hole_mask & res.in_range & (y < -0.15)  # deeper than a stair riser
+    assert deep.sum() > 500
+    # nearly every deep pixel is a hole, and nearly every reported hole is one
+    assert (res.hole_mask & deep).sum() / deep.sum() >= 0.9
+    assert (res.hole_mask & fr.hole_mask).sum() / res.hole_mask.sum() >= 0.95
+    assert ground_iou(fr, res) >= 0.9
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_level_camera_over_a_pit_keeps_the_upper_floor(seed):
+    # a level camera at 0.9 m sees the floor only beyond ~2.2 m, where the pit is: the
+    # pit bottom is a large plane too. Measured here: a strong "points below" penalty in
+    # the plane score took it for the floor.
+    fr = frame("hole", seed, POSES[0], False)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM)
+    assert abs(res.pose.height_m - 0.9) < 0.02
+    with np.errstate(invalid="ignore"):
+        deep = fr.hole_mask & res.in_range & (fr.points_ground[..., 1] < -0.15)
+    assert deep.sum() > 5000
+    assert (res.hole_mask & deep).sum() >= 0.9 * deep.sum()
+
+
+def test_dcgd_candidates_are_mostly_floor_and_convex_removal_helps():
+    fr = frame("room", 1, POSES[1], False)
+    pts = CAM.backproject(fr.depth)
+    p = ground.DCGDParams()
+    valid = ground._in_range(pts[..., 2], p)[::2, ::2]
+    gt = fr.ground_mask[::2, ::2]
+    cand = ground.dcgd_candidates(pts[::2, ::2], valid, p)
+    raw = ground.dcgd_candidates(pts[::2, ::2], valid, ground.DCGDParams(rounds=0))
+    precision = (cand & gt).sum() / cand.sum()
+    # measured here: 0.87 with the convex removal, 0.80 without (what stays are object
+    # parts in cuts where no floor pixel fell, which the plane fit's RANSAC drops)
+    assert cand.sum() > 1000 and precision >= 0.85
+    assert precision >= (raw & gt).sum() / raw.sum() + 0.05
+    # with no readings there are no candidates
+    assert not ground.dcgd_candidates(pts[::2, ::2], np.zeros_like(valid), p).any()
+
+
+def test_empty_and_out_of_range_frames():
+    nan = np.full((CAM.height, CAM.width), np.nan, dtype=np.float32)
+    res = ground.detect_ground(CAM.backproject(nan), CAM)
+    assert not res.found and res.mask.shape == (CAM.height, CAM.width) and res.warnings
+    far = np.full((CAM.height, CAM.width), 6.0, dtype=np.float32)  # beyond the 4 m pass-through
+    assert not ground.detect_ground(CAM.backproject(far), CAM, method="ransac").found
+
+
+def test_bad_arguments_raise_input_error():
+    pts = CAM.backproject(np.ones((CAM.height, CAM.width), dtype=np.float32))
+    with pytest.raises(InputError):
+        ground.detect_ground(pts, CAM, method="hough")
+    with pytest.raises(InputError):
+        ground.detect_ground(pts[:100], CAM)
+    with pytest.raises(InputError):
+        ground.detect_ground(pts[..., :2], CAM)
+
+
+def test_default_parameters_are_the_authors():
+    p = ground.DCGDParams()
+    assert (p.dz_m, p.h_err_m, p.size_err, p.z_min_m, p.z_max_m) == (0.015, 0.020, 3, 0.8, 4.0)
+
+
+SMALL = Camera(fx=60.0, fy=60.0, cx=31.5, cy=23.5, width=64, height=48)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    nan_frac=st.floats(0.0, 1.0),
+    lo=st.floats(0.0, 5.0),
+    span=st.floats(0.0, 5.0),
+    method=st.sampled_from(["dcgd", "ransac"]),
+    tilt=st.booleans(),
+)
+def test_random_depth_never_crashes(seed, nan_frac, lo, span, method, tilt):
+    rng = np.random.default_rng(seed)
+    depth = (lo + span * rng.random((48, 64))).astype(np.float32)
+    depth[rng.random((48, 64)) < nan_frac] = np.nan
+    pose = Pose(1.0, 30.0, 5.0) if tilt else None
+    res = ground.detect_ground(SMALL.backproject(depth), SMALL, method=method, pose=pose)
+    assert res.mask.shape == res.hole_mask.shape == (48, 64)
+    assert res.mask.dtype == bool and res.hole_mask.dtype == bool
+    assert not (res.mask & res.hole_mask).any()
+    assert res.found == bool(res.mask.any())
+    if res.found:
+        assert res.plane is not None and math.isfinite(res.pose.height_m)
+    else:
+        assert res.warnings
