@@ -310,6 +310,9 @@ def test_furniture_scenes_follow_the_style_split():
     assert len(flight) == 1 and flight[0].style in shapes.styles("stairs")
     back_wall_z = stairs.objects[2].mesh.bounds[0][2]
     assert flight[0].mesh.bounds[1][2] < back_wall_z  # the room holds the whole flight
+    pits = [make_scene(seed, "hole", furniture=True, n_objects=2) for seed in range(4)]
+    pieces = [o for pit in pits for o in pit.objects if o.kind != "wall"]
+    assert len(pieces) >= 3 and {o.fine_label for o in pieces} <= set(shapes.FINE_CLASSES)
     with pytest.raises(ValueError, match="style split"):
         make_scene(0, "furniture", styles="some")
     with pytest.raises(ValueError, match="furniture classes"):
@@ -334,3 +337,12 @@ def test_disparity_quantization_matches_the_kinect_step():
     assert np.median(np.diff(values[np.abs(values - 2500) < 80])) == 1
     with pytest.raises(ValueError, match="quantization"):
         render(floor, SMALL, pose, sensor=KinectNoise(quantization="bits"))
+
+
+def test_scene_pickles_and_renders_the_same_after():
+    import pickle
+
+    scene = make_scene(4, "stairs_up")
+    before = render(scene, SMALL, DEMO_POSE, noise=False)
+    clone = pickle.loads(pickle.dumps(scene))
+    np.testing.assert_array_equal(render(clone, SMALL, DEMO_POSE, noise=False).depth, before.depth)

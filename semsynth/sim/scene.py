@@ -85,6 +85,12 @@ class SceneSpec:
     _compiled: CompiledMeshes | None = field(default=None, init=False, repr=False, compare=False)
     _static: list | None = field(default=None, init=False, repr=False, compare=False)
 
+    def __getstate__(self) -> dict:
+        """Pickle without the Embree scene (not picklable; rebuilt on first use)."""
+        state = self.__dict__.copy()
+        state["_compiled"] = None
+        return state
+
     def compiled(self) -> CompiledMeshes:
         """All meshes in one Embree scene, built on first use and kept (the scene is not edited after)."""
         if self._compiled is None:
