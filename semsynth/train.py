@@ -59,8 +59,8 @@ class TrainConfig:
     data: str = "procedural"  # or "modelnet"
     data_path: str | None = None
     epochs: int = 12
-    points: int = 512  # chosen by measurement: benchmarks/classify.py
-    width: float = 0.375  # chosen by measurement: 1.1 ms/segment folded, see docs/MODEL_CARD.md
+    points: int = 384  # chosen by measurement (benchmarks/classify.py) and by the CPU time to train
+    width: float = 0.25  # chosen by measurement: about 0.5 ms/segment folded, see docs/MODEL_CARD.md
     tnet_points: int | None = 128
     batch_size: int = 32
     lr: float = 1e-3  # Adam, PointNet paper
@@ -159,7 +159,7 @@ def load_or_make(split: str, per_class: int, partial_per_mesh: int, seed: int, c
 
 def augment(x: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
     """Random yaw about +z, tilt up to 3 degrees (floor-plane error), anisotropic scale
-    0.8-1.25 (then back into the unit sphere), jitter sigma 0.01 clipped at 0.05 (paper)."""
+    0.8-1.25 (then back into the unit sphere), mirroring, jitter sigma 0.01 clipped at 0.05 (paper)."""
     b = x.shape[0]
     yaw = torch.rand(b, generator=gen) * 2 * math.pi
     c, s = torch.cos(yaw), torch.sin(yaw)
@@ -170,6 +170,9 @@ def augment(x: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
     rx = torch.zeros(b, 3, 3)
     rx[:, 0, 0], rx[:, 1, 1], rx[:, 1, 2], rx[:, 2, 1], rx[:, 2, 2] = 1, ct, -st, st, ct
     scale = 0.8 + torch.rand(b, 1, 3, generator=gen) * 0.45
+    # mirror half of the samples: furniture is furniture in a mirror, and callers that swap
+    # two axes (a reflection) get the same answers
+    scale[:, 0, 0] *= torch.where(torch.rand(b, generator=gen) < 0.5, -1.0, 1.0)
     x = torch.bmm(x, (rz @ rx).transpose(1, 2)) * scale
     x = x - x.mean(dim=1, keepdim=True)
     x = x / x.norm(dim=2).amax(dim=1).clamp_min(1e-6)[:, None, None]
