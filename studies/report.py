@@ -1,0 +1,138 @@
+"""Replay output: per-trial CSV, summaries as JSON and CSV, and PNG figures (matplotlib Agg).
+
+Figures: a confusion heatmap per (label set, task), finger trails over the pin frame for the
+first trials of each label set, and per-trial timelines (contact, target under the finger,
+answer). Files are written atomically (semsynth.fileio), so a crashed report never leaves a
+truncated CSV behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from semsynth.fileio import ensure_dir, write_bytes, write_json, write_text
+
+from .log import SessionLog
+from .replay import ReplayContext, confusions, summarise
+
+TRIAL_FIELDS = ("participant", "agent", "label_set", "block", "task", "key", "trial", "practice", "target",
+                "present", "answer", "response", "correct", "correct_logged", "time_to_answer_s", "timed_out",
+                "time_limit_s", "first_contact_s", "on_target_s", "contact_s", "path_length_mm", "coverage",
+                "revisits", "n_samples", "moving_contact_samples", "touch_during_refresh_samples",
+                "mean_raised_pins_felt")
+
+
+def _csv(rows: list[dict[str, Any]], fields: list[str] | tuple[str, ...]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(fields), extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in fields})
+    return buf.getvalue()
+
+
+def write_report(rows: list[dict[str, Any]], out_dir: str | Path, log: SessionLog | None = None,
+                 problems: list[str] | None = None, figures: bool = True, n_trails: int = 4) -> dict[str, Any]:
+    out = ensure_dir(out_dir)
+    per_participant = summarise(rows, ("participant", "label_set"))
+    per_set = summarise(rows, ("label_set", "task"))
+    per_class = summarise(rows, ("label_set", "task", "target"))
+    conf = confusions(rows)
+    write_text(out / "trials.csv", _csv(rows, TRIAL_FIELDS))
+    for name, table in (("by_participant", per_participant), ("by_label_set", per_set), ("by_class", per_class)):
+        if table:
+            write_text(out / f"{name}.csv", _csv(table, list(table[0])))
+    result = {"n_trials": len(rows), "n_scored": sum(not r["practice"] for r in rows),
+              "by_label_set": per_set, "by_participant": per_participant, "by_class": per_class,
+              "confusion": conf, "problems": problems or []}
+    write_json(out / "summary.json", result)
+    files = ["trials.csv", "summary.json"]
+    if figures:
+        files += _figures(rows, conf, out, log, n_trails)
+    result["files"] = files
+    return result
+
+
+def _figures(rows, conf, out: Path, log: SessionLog | None, n_trails: int) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+
+    def save(fig, name):
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        write_bytes(out / name, buf.getvalue())
+        written.append(name)
+
+    for c in conf.values():
+        m = np.asarray(c["matrix"], dtype=float)
+        if m.size == 0:
+            continue
+        frac = m / np.maximum(1, m.sum(axis=1, keepdims=True))
+        fig, ax = plt.subplots(figsize=(1.0 + 0.6 * m.shape[1], 1.0 + 0.5 * m.shape[0]))
+        ax.imshow(frac, cmap="Blues", vmin=0, vmax=1)
+        ax.set_xticks(range(len(c["columns"])), c["columns"], rotation=45, ha="right")
+        ax.set_yticks(range(len(c["classes"])), c["classes"])
+        for (i, j), v in np.ndenumerate(m):
+            if v:
+                ax.text(j, i, int(v), ha="center", va="center", fontsize=8,
+                        color="white" if frac[i, j] > 0.5 else "black")
+        title = f"{c['label_set']} / {c['task']}: accuracy {c['accuracy']:.2f}"
+        if "information_transfer_bits" in c:
+            title += f", IT {c['information_transfer_bits']:.2f} of {c['max_bits']:.2f} bits"
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("response")
+        ax.set_ylabel("presented")
+        save(fig, f"confusion_{c['label_set']}_{c['task']}.png".replace("/", "_"))
+    if log is None or not log.trials:
+        return written
+    ctxs: dict[str, ReplayContext] = {}
+    shown: dict[str, int] = {}
+    for rec in log.trials:
+        ls = rec.spec["label_set"]
+        if shown.get(ls, 0) >= n_trails or rec.spec.get("practice"):
+            continue
+        shown[ls] = shown.get(ls, 0) + 1
+        dev = str(rec.session.get("device"))
+        ctx = ctxs.get(dev) or ctxs.setdefault(dev, ReplayContext.build(dev, rec.session.get("finger") or {}))
+        p = ctx.spec.pitch_mm
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [1.3, 1]})
+        frame = np.where(rec.frame < 0, np.nan, rec.frame.astype(float))
+        ax.imshow(frame, cmap="gray", vmin=0, vmax=ctx.spec.n_levels - 1,
+                  extent=(0, ctx.spec.cols * p, ctx.spec.rows * p, 0))
+        xs, ys = np.where(rec.contact, rec.x_mm, np.nan), np.where(rec.contact, rec.y_mm, np.nan)
+        ax.plot(xs, ys, color="tab:orange", lw=0.8)
+        if rec.answer is not None:
+            ax.plot(rec.answer["x_mm"], rec.answer["y_mm"], "x", color="red", ms=8)
+        ax.set_title(f"{rec.participant} trial {rec.index}: {rec.spec['task']} {rec.spec['target']} ({ls})",
+                     fontsize=9)
+        ax.set_xlabel("x mm")
+        ax.set_ylabel("y mm (towards the reader)")
+        row = next((r for r in rows if r["trial"] == rec.index and r["participant"] == rec.participant), None)
+        ax2.fill_between(rec.t, 0, rec.contact.astype(float), step="post", alpha=0.3, label="contact")
+        if row and row["first_contact_s"] is not None:
+            ax2.axvline(row["first_contact_s"], color="tab:green", label="first contact with target")
+        if rec.answer is not None:
+            ax2.axvline(rec.answer["t"], color="red", label=f"answer: {rec.answer['answer']}")
+        speed = np.hypot(np.gradient(rec.x_mm), np.gradient(rec.y_mm)) / np.maximum(1e-9, np.gradient(rec.t))
+        ax2b = ax2.twinx()
+        ax2b.plot(rec.t, speed, color="tab:blue", lw=0.6)
+        ax2b.set_ylabel("speed mm/s")
+        ax2.set_xlabel("t s")
+        ax2.set_yticks([])
+        ax2.legend(fontsize=7, loc="upper left")
+        save(fig, f"trail_{_safe(rec.participant)}_{rec.index:03d}.png")
+    return written
+
+
+def _safe(s: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in s)
