@@ -23,6 +23,7 @@ COMMANDS: tuple[str, ...] = (
     "synthesize",
     "labels",
     "legibility",
+    "study",
 )
 
 
