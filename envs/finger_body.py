@@ -7,8 +7,11 @@ the path it actually took (see :mod:`envs.core`), so the dynamics decide how fas
 over the pins and hence how blurred the percept is.
 
 Units: millimetres and seconds (the device frame of :class:`semsynth.device.DeviceSpec`: x right,
-y towards the reader). Mass in kg only enters through ``force = mass * (v_target - v) / tau``,
-so the trajectory does not depend on it; it is kept for a physically meaningful body.
+y towards the reader). The hand's force is ``mass * ((v_target - v) / tau + (1 - d) v / dt)``
+with ``d = damping ** dt``: the first term tracks the commanded velocity with time constant
+``tau``, the second makes up for the friction lost this step, so that
+``v <- v + (dt / tau) (v_target - v)`` and a held command reaches exactly that speed. Mass
+cancels out of the trajectory; it is kept for a physically meaningful body.
 
 Chipmunk's (pymunk's) integrator, per ``space.step(dt)``::
 
@@ -72,6 +75,8 @@ class FingerBody:
         self.body = pymunk.Body(dyn.mass_kg, math.inf)
         self.space.add(self.body)
         self._k = dyn.mass_kg / dyn.tau_s  # force per unit velocity error
+        # friction compensation: pymunk keeps damping ** dt of the velocity per step
+        self._c = dyn.mass_kg * (1.0 - dyn.damping ** dyn.dt) / dyn.dt
         self._vmax = dyn.max_speed_mm_s
         self._dt = dyn.dt
         self.x = self.y = self.vx = self.vy = 0.0
@@ -90,7 +95,8 @@ class FingerBody:
         body = self.body
         vx, vy = self.vx, self.vy
         k = self._k
-        body.force = (k * (vx_cmd - vx), k * (vy_cmd - vy))
+        c = self._c
+        body.force = (k * (vx_cmd - vx) + c * vx, k * (vy_cmd - vy) + c * vy)
         self.prev = (self.x, self.y)
         self.space.step(self._dt)
         x, y = body.position
@@ -128,10 +134,11 @@ def integrate_numpy(dyn: FingerDynamics, width: float, depth: float, pos: np.nda
     dt = dyn.dt
     prev = pos.copy()
     pos += vel * dt
-    # v <- v * damping**dt + (f/m) dt with f = m (v_cmd - v) / tau
+    # v <- v * d + (f/m) dt with f = m ((v_cmd - v) / tau + (1 - d) v / dt), d = damping**dt
+    d = dyn.damping ** dt
     v_old = vel.copy()
-    vel *= dyn.damping ** dt
-    vel += (v_cmd - v_old) * (dt / dyn.tau_s)
+    vel *= d
+    vel += (v_cmd - v_old) * (dt / dyn.tau_s) + v_old * (1.0 - d)
     sp = np.sqrt(np.einsum("ij,ij->i", vel, vel))
     over = sp > dyn.max_speed_mm_s
     if over.any():

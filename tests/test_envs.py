@@ -167,10 +167,11 @@ def test_finger_stays_on_device_and_has_inertia():
     env.reset(seed=0)
     v = []
     for _ in range(200):
-        env.step(np.array([1.0, 1.0, -1.0], np.float32))
+        env.step(np.array([0.9, 0.4, -1.0], np.float32))
         v.append(env.body.vx)
     assert env.body.x == pytest.approx(env.width_mm) and env.body.y == pytest.approx(env.depth_mm)
-    assert v[0] < v[1] < v[2]  # the body accelerates: a velocity command is not a teleport
+    assert v[0] < v[1] < v[2] <= 90.0 + 1e-9  # the body accelerates: a velocity command is not a teleport
+    assert max(v) == pytest.approx(90.0)  # and a held command is reached exactly (friction made up)
 
 
 def test_still_finger_feels_what_semsynth_touch_feels():
