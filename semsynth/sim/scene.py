@@ -482,6 +482,17 @@ def _fitting_piece(fine: str, style: str, min_extent: tuple[float, float, float]
     raise RuntimeError(f"no {fine} of style {style} fits {min_extent}-{max_extent}")  # pragma: no cover
 
 
+# Where the demo's pieces stand: (x, z, yaw) of the centre, and (x, z) of the flight's near
+# edge. Chosen so that each is seen whole by DEMO_POSE, none hides another for more than a
+# sliver, and everything stays short of 4.0 m (the paper's far limit).
+_DEMO_AT: dict[str, tuple[float, ...]] = {
+    "chair": (-0.6, 1.9, math.radians(200)),
+    "table": (0.0, 2.65, math.radians(-8)),
+    "dresser": (-1.25, 3.55, math.radians(165)),
+    "stairs": (1.05, 2.5),
+}
+
+
 def demo_scene(furniture: bool = True) -> SceneSpec:
     """The fixed scene of `semsynth demo`: a chair, a table, a dresser and a flight of stairs up.
 
@@ -491,23 +502,23 @@ def demo_scene(furniture: bool = True) -> SceneSpec:
     the classifier trains on); False gives the same layout built from boxes.
     """
     if furniture:
-        chair = prim.place(_fitting_piece("chair", "four_legs/solid/none", (0.4, 0.8, 0.4), (0.6, 1.0, 0.6), 1), -0.55, 2.0,
-                           math.radians(180 + 30))
-        table = prim.place(_fitting_piece("table", "rect/legs4", (0.9, 0.7, 0.6), (1.3, 0.8, 0.85), 2), 0.55, 2.45,
-                           math.radians(-10))
+        chair = prim.place(_fitting_piece("chair", "four_legs/solid/none", (0.4, 0.8, 0.4), (0.6, 1.0, 0.6), 1),
+                           *_DEMO_AT["chair"])
+        table = prim.place(_fitting_piece("table", "rect/legs4", (0.8, 0.7, 0.6), (1.0, 0.8, 0.75), 2),
+                           *_DEMO_AT["table"])
         dresser = prim.place(_fitting_piece("dresser", "drawers/plinth/plain", (0.8, 0.8, 0.4), (1.2, 1.1, 0.6),
-                                                3), -1.1, 3.4,
-                             math.radians(180 - 15))
-        flight = _fitting_piece("stairs", "straight/closed/one", (0.7, 0.5, 0.8), (1.0, 1.9, 1.2), 4)
+                                            3), *_DEMO_AT["dresser"])
+        # no rail: its thin posts would come out as segments of their own
+        flight = _fitting_piece("stairs", "straight/closed/none", (0.7, 0.5, 0.8), (0.8, 1.0, 1.1), 4)
         lo, hi = flight.bounds
-        flight.apply_translation((1.0 - (lo[0] + hi[0]) / 2.0, 0.0, 2.8 - lo[2]))
-        styles = ["four_legs/solid/none", "rect/legs4", "drawers/plinth/plain", "straight/closed/one"]
+        flight.apply_translation((_DEMO_AT["stairs"][0] - (lo[0] + hi[0]) / 2.0, 0.0, _DEMO_AT["stairs"][1] - lo[2]))
+        styles = ["four_legs/solid/none", "rect/legs4", "drawers/plinth/plain", "straight/closed/none"]
         kinds = ["chair", "table", "dresser", "stairs_up"]
     else:
-        chair = _chair_like(-0.55, 2.0, math.radians(25))
-        table = _table_like(0.55, 2.45, math.radians(-10))
-        dresser = prim.box((1.0, 0.9, 0.45), -1.05, 3.35, math.radians(15))
-        flight = prim.stairs_up(4, 0.17, 0.28, 0.9, 1.0, 2.8, 0.0)
+        chair = _chair_like(*_DEMO_AT["chair"])
+        table = _table_like(*_DEMO_AT["table"])
+        dresser = prim.box((1.0, 0.9, 0.45), *_DEMO_AT["dresser"])
+        flight = prim.stairs_up(3, 0.17, 0.30, 0.8, *_DEMO_AT["stairs"], 0.0)
         styles = [None] * 4
         kinds = ["box", "box", "box", "stairs_up"]
     fines = ["chair", "table", "dresser", "stairs"]
