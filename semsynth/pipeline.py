@@ -21,7 +21,7 @@ from .depthio import load_depth
 from .device import DeviceSpec, load_device
 from .errors import InputError
 from .features import FeatureThresholds, SegmentFeatures, compute_features
-from .ground import GroundResult, detect_ground
+from .ground import DCGDParams, GroundResult, RansacParams, detect_ground
 from .labels import LabelSet, load_label_set
 from .segment import Segmentation, segment
 from .synthesis import FAR_M, NEAR_M, PinMapper, SceneObject, ViewField, raw_pins, synthesize_pins
@@ -92,6 +92,8 @@ class Pipeline:
         self.view = ViewField(near_m, far_m)
         self.thresholds = thresholds or FeatureThresholds()
         self.mapper = PinMapper(self.device, self.view)
+        params_cls = DCGDParams if ground == "dcgd" else RansacParams
+        self.ground_params = params_cls(z_min_m=near_m, z_max_m=far_m)
         self.classifier = _resolve_classifier(classifier)
 
     def run(self, depth: str | Path | np.ndarray, name: str = "depth") -> SynthesisResult:
@@ -106,13 +108,13 @@ class Pipeline:
             t = now
 
         depth_m = load_depth(depth, self.camera, name=name)
-        # Pass-through filter (paper: only depths between 800 and 4000 mm are kept).
-        depth_m = np.where((depth_m >= self.view.near_m) & (depth_m <= self.view.far_m), depth_m, np.nan)
-        depth_m = depth_m.astype(np.float32)
         points_cam = self.camera.backproject(depth_m)
         lap("load")
 
-        ground = detect_ground(points_cam, self.camera, method=self.ground_method, pose=self.pose)
+        # the pass-through filter (paper: 800-4000 mm) is the ground stage's range
+        ground = detect_ground(
+            points_cam, self.camera, method=self.ground_method, pose=self.pose, params=self.ground_params
+        )
         warnings.extend(ground.warnings)
         lap("ground")
 
@@ -129,7 +131,7 @@ class Pipeline:
         else:
             points_g = pose.to_ground(points_cam)
             valid = np.isfinite(points_g[..., 0])
-            occupied = valid & ~ground.mask & ~ground.hole_mask
+            occupied = ground.occupied() & valid
             if ground.hole_mask.any():
                 holes_xz = points_g[ground.hole_mask][:, [0, 2]]
             lap("transform")
@@ -143,7 +145,7 @@ class Pipeline:
                 warnings.append("no objects found above the ground")
             if self.mode == "raw":
                 pins = raw_pins(
-                    points_g[occupied], self.device, self.thresholds.height_edges_m, holes_xz, self.view
+                    points_g[occupied], self.device, self.thresholds.height_m, holes_xz, self.view
                 )
             else:
                 objects = [self._scene_object(s, p) for s, p in zip(segments, predictions, strict=True)]

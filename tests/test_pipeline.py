@@ -1,0 +1,154 @@
+"""End-to-end: depth frame -> pins and scene.json, on the real frame and on sim ground truth."""
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from semsynth.camera import Camera, Pose
+from semsynth.pipeline import Pipeline, synthesize
+from semsynth.sim import demo_scene, make_scene, render
+from semsynth.synthesis import FOOTPRINT, PinMapper
+
+CAM = Camera.preset("kinect1")
+
+
+@pytest.fixture(scope="module")
+def geometric():
+    """The pipeline without the classifier: issue #2's geometry-only mapping."""
+    return Pipeline(camera=CAM, classifier=None)
+
+
+@pytest.fixture(scope="module")
+def real_result(real_depth_path):
+    return synthesize(real_depth_path, camera="kinect1", classifier=None)
+
+
+def _chair(result):
+    """The segment under the chair seat's front edge (pixel row 370, column 380).
+
+    The data's README says the chair stands "about 2.3 m ahead", but the frame's own
+    readings put its legs at 1.46 m and the top of its back at 2.0 m (2.3 m is the
+    curtain behind it), so the checks use x 0.2 +- 0.3 m and z between 1.45 and 2.0 m;
+    see tests/test_real_frame_stages.py.
+    """
+    k = int(result.segmentation.labels[370, 380])
+    assert k >= 0
+    (chair,) = [s for s in result.scene["segments"] if s["id"] == k]
+    assert abs(chair["centroid_m"][0] - 0.2) <= 0.3 and 1.45 <= chair["centroid_m"][2] <= 2.0
+    return chair
+
+
+def test_real_frame_camera_and_chair(real_result):
+    scene = real_result.scene
+    assert scene["ground"]["found"] and scene["camera"]["estimated"]
+    assert abs(scene["camera"]["height_m"] - 0.89) <= 0.1
+    ground = real_result.ground.mask
+    assert ground[-40:].mean() > 0.3 and ground[:200].mean() < 0.02  # along the bottom of the image
+    chair = _chair(real_result)
+    assert 0.8 <= chair["height_m"] <= 1.0
+
+
+def test_real_frame_chair_lands_at_the_matching_pin(real_result):
+    pins = real_result.pins
+    chair = _chair(real_result)
+    mapper = PinMapper(Pipeline(classifier=None).device)
+    expected = mapper.to_pin(np.array([[chair["centroid_m"][0], chair["centroid_m"][2]]]))[0]
+    assert np.abs(np.array(chair["pin"]) - expected).max() <= 1.0
+    r, c = chair["pin"]
+    assert pins[r, c] >= FOOTPRINT and chair["footprint_pins"] > 5
+    # about 1.7 m ahead, 0.2 m right: (1.7 - 0.8) * 57.35 mm / 3 mm = 17 rows up from the
+    # reader's edge (row 60.7), 0.2 * 57.35 / 3 = 4 columns right of the centre column 41
+    assert abs(r - (61.2 - 0.5 - 0.9 * 57.35 / 3)) <= 3 and abs(c - (41 + 0.2 * 57.35 / 3)) <= 3
+
+
+@pytest.mark.parametrize("pitch, roll", [(0.0, 0.0), (20.0, 5.0), (40.0, -8.0)])
+def test_sim_frames_objects_become_segments_at_their_place(geometric, pitch, roll):
+    scene = make_scene(seed=3, kind="room")
+    frame = render(scene, CAM, Pose(1.2, pitch, roll), noise=False, seed=0)
+    result = geometric.run(frame.depth)
+    assert result.scene["camera"]["height_m"] == pytest.approx(1.2, abs=0.03)
+    assert result.scene["camera"]["pitch_deg"] == pytest.approx(pitch, abs=1.5)
+    assert result.scene["camera"]["roll_deg"] == pytest.approx(roll, abs=1.5)
+    truth = [
+        o
+        for o in frame.objects
+        if o.kind != "wall" and o.n_valid >= 1000 and 0.8 < o.visible_centroid_m[2] < 4.0
+    ]
+    assert truth
+    found = 0
+    for o in truth:
+        seen = o.visible_centroid_m[[0, 2]]
+        near = [
+            s
+            for s in result.scene["segments"]
+            if np.hypot(*(np.array(s["centroid_m"])[[0, 2]] - seen)) < 0.25
+        ]
+        if near:
+            found += 1
+            best = max(near, key=lambda s: s["n_points"])
+            # height as the paper measures it (90th percentile of what the camera sees)
+            assert best["height_m"] == pytest.approx(o.visible_height_m, abs=0.05)
+            assert best["pin"] is not None and result.pins[tuple(best["pin"])] >= FOOTPRINT
+    assert found / len(truth) >= 0.95
+
+
+def test_demo_scene_round_trip_through_files(tmp_path):
+    from semsynth.commands.synthesize import synthesize_files
+
+    scene = demo_scene()
+    frame = render(scene, CAM, scene.pose, noise=True, seed=0)
+    np.save(tmp_path / "demo.npy", np.nan_to_num(frame.depth, nan=0.0))
+    (record,) = synthesize_files([tmp_path / "demo.npy"], tmp_path / "out", progress=False, classifier=None)
+    folder = tmp_path / "out" / "demo"
+    assert sorted(p.name for p in folder.iterdir()) == ["ground.png", "pins.npy", "pins.png", "scene.json"]
+    pins = np.load(folder / "pins.npy")
+    assert pins.dtype == np.int8 and pins.shape == (61, 83)
+    saved = json.loads((folder / "scene.json").read_text())
+    assert saved["schema_version"] == 1 and len(saved["segments"]) >= 3
+    assert set(saved["timing_ms"]) >= {"ground", "segment", "features", "synthesis", "total"}
+    assert not list(folder.glob(".*.tmp"))  # no temporary file left behind
+
+
+def test_given_pose_is_used_and_reported(geometric, real_depth_path):
+    pipe = Pipeline(camera=CAM, classifier=None, pose=Pose(0.9, 2.0, 0.0))
+    scene = pipe.run(real_depth_path).scene
+    assert scene["camera"]["estimated"] is False and scene["camera"]["height_m"] == pytest.approx(0.9)
+
+
+def test_no_ground_and_no_objects_are_warnings_not_errors(geometric):
+    wall = np.full((480, 640), 1.5, np.float32)  # a camera facing a wall
+    res = geometric.run(wall)
+    assert not res.scene["ground"]["found"] and res.scene["warnings"]
+    empty = render(make_scene(seed=1, kind="empty"), CAM, Pose(1.2, 15, 0), noise=False)
+    res = geometric.run(empty.depth)
+    assert res.scene["ground"]["found"] and res.scene["segments"] == []
+    assert any("no objects" in w for w in res.scene["warnings"])
+    assert set(np.unique(res.pins)) <= {-1, 0, 1}
+
+
+def test_raw_mode_and_dbscan_run(real_depth_path):
+    raw = synthesize(real_depth_path, classifier=None, mode="raw")
+    assert (raw.pins >= 3).sum() > 10
+    db = synthesize(real_depth_path, classifier=None, segmentation="dbscan")
+    # the paper's DBSCAN splits the Kinect v1 chair into parts (see test_real_frame_stages)
+    assert len(db.scene["segments"]) >= 2 and db.scene["ground"]["found"]
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    fill=st.floats(0.0, 1.0),
+    scale=st.floats(0.1, 6.0),
+)
+def test_random_depth_never_crashes(geometric, seed, fill, scale):
+    rng = np.random.default_rng(seed)
+    depth = (rng.random((480, 640)) * scale).astype(np.float32)
+    depth[rng.random((480, 640)) > fill] = 0.0
+    if not (depth > 0).any():
+        depth[0, 0] = 1.0
+    res = geometric.run(depth)
+    assert res.pins.shape == (61, 83) and res.pins.dtype == np.int8
+    json.dumps(res.scene)
