@@ -91,6 +91,9 @@ def test_wall_and_box_face_depths_are_exact():
     np.testing.assert_array_equal(
         raycast_depth([box, wall] + scene.floor, KINECT, pose), frame.depth_exact
     )
+    np.testing.assert_array_equal(raycast_depth(scene, KINECT, pose), frame.depth_exact)
+    only_box = raycast_depth(box, KINECT, pose)
+    np.testing.assert_array_equal(np.isfinite(only_box), on_box)
 
 
 @pytest.mark.parametrize("pose", [Pose(1.2, 15.0, 0.0), Pose(1.1, 40.0, 9.0), Pose(1.5, 5.0, -6.0)])

@@ -496,7 +496,7 @@ _DEMO_AT: dict[str, tuple[float, ...]] = {
 def demo_scene(furniture: bool = True) -> SceneSpec:
     """The fixed scene of `semsynth demo`: a chair, a table, a dresser and a flight of stairs up.
 
-    Everything lies 1.6-4.0 m ahead, inside both the paper's 0.8-4.0 m view field and the
+    Everything lies 1.5-4.0 m ahead, inside both the paper's 0.8-4.0 m view field and the
     image of a kinect1 camera at :data:`DEMO_POSE` (``scene.pose``); a wall on the left and
     one behind. ``furniture``: ``semsynth.shapes`` pieces of fixed styles and seeds (styles
     the classifier trains on); False gives the same layout built from boxes.
