@@ -256,6 +256,18 @@ def _validate(raw: dict, f: _Fields, path: Path) -> Protocol:
         except InputError as exc:
             raise f.fail(("device",), exc.reason) from None
     finger = f.get(raw, (), "finger", dict, default={})
+    try:
+        from semsynth.touch import FingerModel
+    except ImportError:  # pragma: no cover - the finger model ships with semsynth
+        FingerModel = None
+    if FingerModel is not None:
+        try:
+            FingerModel(**finger)
+        except TypeError as exc:
+            raise f.fail(("finger",), f"not a finger-model field ({exc})") from None
+        except InputError as exc:
+            key = next((k for k in finger if exc.reason.startswith(f"finger {k} ")), None)
+            raise f.fail(("finger",) + ((key,) if key else ()), exc.reason) from None
     label_sets = f.get(raw, (), "label_sets", list)
     if not label_sets:
         raise f.fail(("label_sets",), "name at least one label set")

@@ -57,6 +57,8 @@ def test_loads_and_defaults(tmp_path):
     ("    repeats: 2\n    time_limit_s: 10\n", "    repeats: two\n    time_limit_s: 10\n", "blocks[0].repeats", 10),
     ("seed: 11\n", "", "seed", None),
     ("device: basisr\n", "device: nosuchdevice\n", "device", 3),
+    ("device: basisr\n", "device: basisr\nfinger: {patch_mm: -2}\n", "finger.patch_mm", 4),
+    ("device: basisr\n", "device: basisr\nfinger: {thumb: 1}\n", "finger", 4),
     ("label_sets: [zatout2021]\n", "label_sets: [zatout2021, nosuchset]\n", "label_sets[1]", 4),
     ("    time_limit_s: 10\n", "    time_limit_s: 10\n    colour: red\n", "blocks[0].colour", 12),
     ("    scene: {n_objects: 3}\n", "    scene: {n_objects: 0}\n", "blocks[1].scene.n_objects", 17),
