@@ -64,10 +64,12 @@ class _CommonParams:
     # plane; 0.08 m is half a stair riser (a standard riser is 0.15-0.18 m), so a step
     # down is a hole and floor noise is not.
     hole_m: float = 0.08
-    # Plausibility of an estimated floor, else "no ground found": a head- or
-    # chest-mounted camera is 0.2-2.5 m above the floor, pitched at most 45 deg down
-    # and rolled at most 10 deg (the brief); the limits leave a margin.
-    min_height_m: float = 0.2
+    # Plausibility of an estimated floor, else "no ground found": a camera worn on the
+    # head or chest of a standing or wheelchair-seated adult or a child is 0.5-2.5 m
+    # above the floor, pitched at most 45 deg down and rolled at most 10 deg (the
+    # brief); the limits leave a margin. The height range also picks the floor among
+    # parallel horizontal surfaces (see _best_level).
+    min_height_m: float = 0.5
     max_height_m: float = 2.5
     min_pitch_deg: float = -30.0
     max_pitch_deg: float = 70.0
@@ -232,12 +234,38 @@ def _ransac_plane(
     if scores[best] < 3:
         return None
     plane = _normalise_plane(normals[best], float(ds[best]))
+    level = _best_level(pts, normals[best], p, threshold)
+    if level is not None:
+        plane = _normalise_plane(normals[best], level)
     for _ in range(2):
         inl = np.abs(pts @ plane[:3] + plane[3]) < threshold
         if inl.sum() < 3:
             break
         plane = _lsq_plane(pts[inl])
     return plane
+
+
+def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: float) -> float | None:
+    """Among the planes parallel to the winner, the best one at a plausible camera height.
+
+    Every horizontal surface (floor, table tops, a bathtub's bottom, a pit's bottom)
+    shares the floor's normal, so the winning hypothesis has the right orientation even
+    when it lies on the wrong surface. Each point implies a camera height (its distance
+    below the camera along the normal); levels are scored like the hypotheses (support
+    minus below_weight per point under them), but only at heights a worn camera can
+    have (min_height_m-max_height_m). Measured here: a bathtub filling the lower image
+    of a level camera at 0.9 m (sim "furniture" seed 3) won RANSAC with its bottom at
+    an implied 0.33 m, the floor is the best level at a plausible height.
+    """
+    t = np.sort(-(pts @ n))  # implied camera heights, n pointing up (n_y < 0)
+    levels = np.arange(p.min_height_m, p.max_height_m + 1e-9, 0.01)
+    support = np.searchsorted(t, levels + threshold) - np.searchsorted(t, levels - threshold)
+    below = t.size - np.searchsorted(t, levels + p.below_m)
+    score = support - p.below_weight * below
+    best = int(np.argmax(score))
+    if support[best] < max(3, 0.01 * t.size):
+        return None
+    return float(levels[best])
 
 
 def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndarray:

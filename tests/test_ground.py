@@ -112,6 +112,17 @@ def test_level_camera_over_a_pit_keeps_the_upper_floor(seed):
     assert (res.hole_mask & deep).sum() >= 0.9 * deep.sum()
 
 
+@pytest.mark.parametrize("method", ["dcgd", "ransac"])
+def test_floor_found_below_a_larger_horizontal_surface(method):
+    # a bathtub fills the lower image of a level camera: its bottom is the largest
+    # horizontal plane (implied camera height 0.33 m) and the floor shows only in the
+    # bottom corners (~5,600 pixels)
+    fr = frame("furniture", 3, POSES[0], True)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM, method=method)
+    assert res.found and abs(res.pose.height_m - 0.9) < 0.03
+    assert ground_iou(fr, res) >= 0.9
+
+
 def test_dcgd_candidates_are_mostly_floor_and_convex_removal_helps():
     fr = frame("room", 1, POSES[1], False)
     pts = CAM.backproject(fr.depth)
