@@ -236,5 +236,5 @@ def _scene_from_depth(path: Path, spec, label_set) -> Scene:
         from semsynth import pipeline
     except ImportError as exc:  # pragma: no cover - the pipeline ships with semsynth
         raise InputError(f"the pipeline is not available ({exc})", path) from None
-    result = pipeline.synthesize(str(path), device=spec, label_set=label_set)
+    result = pipeline.synthesize(str(path), device=spec, labels=label_set)
     return scene_from_pipeline(result.pins, result.scene, spec, label_set, str(path))

@@ -24,6 +24,7 @@ COMMANDS: tuple[str, ...] = (
     "labels",
     "legibility",
     "study",
+    "explore",
 )
 
 

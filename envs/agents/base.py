@@ -170,20 +170,26 @@ class ScriptedAgent:
         self._gen = self._main()
 
     def act(self, obs, info):
+        return self.encode(self.next_command(obs, info))
+
+    def encode(self, cmd):
+        if isinstance(cmd, Answer):
+            return self.env.encode_answer(cmd.name)
+        return self.env.encode_answer(None, float(cmd[0]), float(cmd[1]))
+
+    def next_command(self, obs, info):
+        """The behaviour's next command: a velocity (vx, vy) in [-1, 1], or an :class:`Answer`."""
         if obs is not self.obs:
             self.obs = obs
             self.step_i += 1
             self._observe(obs)
         left = self.n_steps - self.step_i
         if left <= 1:
-            return self._out_of_time()
+            return self._final_answer()
         try:
-            cmd = next(self._gen)
+            return next(self._gen)
         except StopIteration:
-            cmd = self._final_answer()
-        if isinstance(cmd, Answer):
-            return self.env.encode_answer(cmd.name)
-        return self.env.encode_answer(None, float(cmd[0]), float(cmd[1]))
+            return self._final_answer()
 
     # ------------------------------------------------------------------ perception
     def _pos(self, obs) -> tuple[float, float]:
@@ -321,9 +327,6 @@ class ScriptedAgent:
             m = self.identify(self.handled[0]) if self.handled else None
             return Answer(m.label if m is not None else self.answers[0])
         return Answer("done")
-
-    def _out_of_time(self):
-        return self.env.encode_answer(self._final_answer().name)
 
     # ------------------------------------------------------------------ pattern
     def search(self) -> Iterator[tuple[float, float] | tuple[float, float, float]]:
