@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from semsynth.device import DeviceSpec, load_device
-from semsynth.device.display import PinDisplay
 from semsynth.touch import FingerModel
 
 from .log import SessionLog, TrialRecord
@@ -78,7 +77,7 @@ def felt_in_trial(ctx: ReplayContext, rec: TrialRecord,
 
     After the refresh the display is constant, so all those samples are read with one gather of
     the final frame (equal to ``feel_batch``, checked in tests/test_study_replay.py); during the
-    refresh each sample reads its own :meth:`PinDisplay.state`.
+    refresh each sample reads the display's state at its own time (:func:`_refresh_states`).
     """
     spec, finger, grid = ctx.spec, ctx.finger, ctx.grid
     n = len(rec.t)
@@ -96,19 +95,47 @@ def felt_in_trial(ctx: ReplayContext, rec: TrialRecord,
     if spec.refresh_s > 0:
         window = np.flatnonzero(rec.t < done)
         if len(window):
-            disp = PinDisplay(spec)
-            disp.show(rec.frame, t0)
-            for i in window:
-                # during a refresh the pins change with every sample: one state per sample
-                st = disp.state(float(rec.t[i]))
-                levels[i] = grid.pad_levels(st.levels)[blk[i]]
-                if st.moving.any():
-                    mv = grid.pad_levels(st.moving, fill=False)[blk[i]]
-                    moving[i] = bool(mv[grid.patch].any())
-                refreshing[i] = st.refreshing
-                forbidden[i] = (not st.touch_allowed) and bool(rec.contact[i])
+            lv_w, mv_w, ref_w = _refresh_states(ctx, rec, blk[window], rec.t[window] - t0, final)
+            levels[window] = lv_w
+            moving[window] = mv_w[:, grid.patch].any(axis=1)
+            refreshing[window] = ref_w
+            forbidden[window] = ref_w & (not spec.touch_while_refresh) & rec.contact[window]
     levels[:, outside] = -1
     return Felt(levels.reshape(n, k, k).astype(np.int8, copy=False), moving & rec.contact, refreshing, forbidden)
+
+
+def _refresh_states(ctx: ReplayContext, rec: TrialRecord, blk: np.ndarray, dt: np.ndarray, final: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pin levels and motion under the finger for samples taken while the display refreshes.
+
+    The motion model of :class:`PinDisplay` (pins move linearly from the lowered display to the
+    frame, row by row on ``row_by_row`` devices, each read as the nearest whole level), evaluated
+    only at the pins under each sample's patch, all samples at once. Equality with
+    ``PinDisplay.state`` at every sample is checked in tests/test_study_replay.py.
+    """
+    spec, grid = ctx.spec, ctx.grid
+    lowered = np.zeros_like(rec.frame)
+    f0 = spec.apply_faults(lowered) if ctx.faults else lowered
+    a0 = grid.pad_levels(f0)[blk].astype(np.float64)
+    a1 = grid.pad_levels(final)[blk].astype(np.float64)
+    dt = np.asarray(dt, dtype=np.float64)
+    changed = a0 != a1
+    if spec.row_by_row:
+        per_row = spec.refresh_s / spec.rows
+        wp = grid.padded_shape[1]
+        pin_row = blk // wp - grid.pad
+        frac = np.clip(dt[:, None] / per_row - pin_row, 0.0, 1.0)
+    else:
+        frac = np.broadcast_to((dt / spec.refresh_s)[:, None], blk.shape)
+    levels = np.rint(a0 + (a1 - a0) * frac).astype(np.int8)
+    moving = changed & (frac > 0) & (frac < 1)
+    refreshing = (dt >= 0) & (dt < spec.refresh_s)
+    if not np.any(grid.pad_levels(f0) != grid.pad_levels(final)):
+        levels, moving = a1.astype(np.int8), np.zeros_like(moving)
+    before = dt < 0  # a sample before the frame was sent feels the lowered display
+    levels[before] = a0[before].astype(np.int8)
+    moving[before] = False
+    return levels, moving, refreshing
 
 
 def replay_trial(ctx: ReplayContext, rec: TrialRecord, keep_felt: bool = False) -> tuple[dict[str, Any], Felt]:

@@ -129,10 +129,19 @@ def test_refresh_states_on_a_slow_row_by_row_device(tmp_path):
     assert felt.forbidden.sum() == int((rec.contact & during).sum()) > 0
     disp = PinDisplay(spec)
     disp.show(rec.frame, 0.0)
-    for i in list(range(0, int(during.sum()), 7)) + [len(rec.t) - 1]:
+    for i in list(range(int(during.sum()) + 2)) + [len(rec.t) - 1]:
         st = disp.state(float(rec.t[i]))
         p = feel(ctx.finger, spec, st.levels, rec.x_mm[i], rec.y_mm[i], moving=st.moving)
         assert np.array_equal(felt.levels[i], p.levels)
         assert felt.moving[i] == (bool(p.moving.any()) and rec.contact[i])
-    rows = replay_logs(data).rows
+    # a finger resting on a raised pin while its row is being drawn meets it moving
+    r, c = map(int, np.argwhere(rec.frame > 0)[0])
+    per_row = spec.refresh_s / spec.rows
+    rec.t = np.array([(r + 0.5) * per_row, spec.refresh_s + 0.1])
+    rec.x_mm = np.full(2, (c + 0.5) * spec.pitch_mm)
+    rec.y_mm = np.full(2, (r + 0.5) * spec.pitch_mm)
+    rec.contact = np.ones(2, bool)
+    f2 = felt_in_trial(ctx, rec)
+    assert f2.moving.tolist() == [True, False] and f2.forbidden.tolist() == [True, False]
+    rows = replay_logs(read_log(log)).rows
     assert rows[0]["touch_during_refresh_samples"] == felt.forbidden.sum()
