@@ -91,3 +91,29 @@ def test_bad_label_files_name_file_and_line(tmp_path, text, line, words):
 def test_unknown_set_name():
     with pytest.raises(InputError, match="unknown label set"):
         load_label_set("nosuchset")
+
+
+def test_all_shipped_sets_load_and_cover_the_classes():
+    names = available_label_sets()
+    assert {"zatout2021", "cylinders2019", "initials", "distinct5", "zatout2021r"} <= set(names)
+    for name in names:
+        s = load_label_set(name)
+        for cls in ("sit", "put_on", "put_in", "stairs_up", "stairs_down"):
+            assert s.stamp(cls, 3) is not None, (name, cls)
+
+
+def test_cylinders_disc_radius_codes_area_and_level_codes_height():
+    s = load_label_set("cylinders2019")
+    assert s.kind == "disc" and s.cell_size == (7, 7)
+    small, large = s.stamp("sit", 3, area_class=0), s.stamp("put_on", 5, area_class=2)
+    # r = 1: dx^2 + dy^2 <= 2, the full 3 x 3; r = 3: dx^2 + dy^2 <= 12, 37 pins.
+    assert small.shape == (3, 3) and (small == 3).all()
+    assert large.shape == (7, 7) and int((large == 5).sum()) == 37 and large[0, 0] == LEAVE
+    assert s.label_for("door") is not None and s.label_for("sofa") is None
+
+
+def test_initials_are_braille_letters():
+    s = load_label_set("initials")
+    assert s.labels["chair"].text() == ["##", "..", ".."]  # c = dots 1, 4
+    assert s.labels["table"].text() == [".#", "##", "#."]  # t = dots 2, 3, 4, 5
+    assert s.labels["upstairs"].text() == ["#.", "..", "##"]  # u = dots 1, 3, 6

@@ -180,3 +180,18 @@ def test_cli_labels_show(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "# # # # #" in text and "downstairs" in text
     assert (tmp_path / "zatout2021.png").stat().st_size > 100
+
+
+@pytest.mark.parametrize("device", ["basisr", "graphiti", "dotpad"])
+def test_own_set_beats_zatout2021_on_every_preset(device):
+    own, paper = load_label_set("distinct5"), load_label_set("zatout2021")
+    assert own.cell_size == paper.cell_size
+    # Same pin states: '#' and '.' only, like the paper's set.
+    for lab in list(own.labels.values()) + list(paper.labels.values()):
+        assert set(np.unique(lab.pattern).tolist()) <= {-2, -1}
+    a = legibility(own, device, n_trials=400, seed=3).report
+    b = legibility(paper, device, n_trials=400, seed=3).report
+    assert a["min_distance_mm"] > b["min_distance_mm"]
+    assert a["accuracy_touch"] > b["accuracy_touch"] + 0.1
+    assert a["accuracy_explored"] >= b["accuracy_explored"]
+    assert a["flags"]["mirror_or_rotation"] == [] and a["flags"]["identical"] == []
