@@ -153,3 +153,12 @@ def test_plan_is_seeded_paired_and_counterbalanced(tmp_path):
     # changing the protocol seed changes the scenes
     p2 = load_protocol(write(tmp_path, text.replace("seed: 11", "seed: 12")))
     assert {t.scene_seed for t in session_plan(p2, "P00")} != seeds_a
+
+
+def test_shipped_example_protocol_compares_zatout2021_with_another_set():
+    p = load_protocol("label_sets_pilot")
+    assert p.label_sets[0] == "zatout2021" and len(p.label_sets) == 2
+    a, b = session_plan(p, "P00"), session_plan(p, "P01")
+    assert len(a) == len(b) == 2 * (p.practice + 8 * 2 + 4 * 2)
+    assert a[0].label_set != b[0].label_set  # counterbalanced
+    assert Path(p.path).parent.name == "protocols"

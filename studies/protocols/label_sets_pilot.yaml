@@ -1,15 +1,15 @@
-# Example study: do the seed paper's labels (zatout2021) read as well as another label set?
+# Example study: do the seed paper's labels (zatout2021) read as well as SemSynth's distinct5?
 # Each participant does every trial under both label sets (order counterbalanced with a
 # balanced Latin square), so the comparison is paired: `semsynth study compare`.
 # Run with people:   semsynth study run label_sets_pilot --participant P01 --out runs/pilot
 # Pilot with agents: semsynth study simulate label_sets_pilot --agent raster --n 8 --out runs/sim
 schema: 1
 name: label-sets-pilot
-description: Identify and locate labels of zatout2021 against a second label set on the basisr display
+description: Identify and locate labels of zatout2021 against distinct5 on the basisr display
 seed: 20261213
 device: basisr                  # the authors' 6-level trapezoid simulator (semsynth/device/presets.yaml)
 finger: {}                      # semsynth.touch.FingerModel defaults (10 mm patch, 0.2 mm height JND)
-label_sets: [zatout2021, initials]
+label_sets: [zatout2021, distinct5]   # the seed paper vs SemSynth's touch-designed set (label_sets/)
 counterbalance: latin_square
 sample_hz: 60                   # one finger sample per drawn frame
 practice: 2                     # unscored identify trials before each label set
