@@ -65,13 +65,14 @@ class TrainConfig:
     batch_size: int = 32
     lr: float = 1e-3  # Adam, PointNet paper
     seed: int = 0
-    train_per_class: int = 700
+    train_per_class: int = 1200
     val_per_class: int = 40
     test_per_class: int = 80
     partial_per_mesh: int = 2
     cache_dir: str | None = None
     resume: bool = False
-    threads: int = 2
+    init_from: str | None = None  # warm start: model weights of a checkpoint, fresh optimiser and schedule
+    threads: int = 1  # measured here: 2 threads on 2 shared, busy cores ran 10x slower (spin-waits)
     max_minutes: float | None = None
     progress: bool = True
     workers: int = 1
@@ -231,6 +232,8 @@ def predict_dataset(model: PointNet, ds: Dataset, points: int, batch: int = 64) 
     for i in range(0, len(ds), batch):
         idx = np.arange(i, min(i + batch, len(ds)))
         x = _batch_points(ds.points, idx, points, gen, dropout=False)
+        x = x - x.mean(dim=1, keepdim=True)  # as the classifier does: normalise the drawn subset
+        x = x / x.norm(dim=2).amax(dim=1).clamp_min(1e-6)[:, None, None]
         out.append(torch.softmax(model(x)[0], dim=1).numpy())
     return np.concatenate(out) if out else np.zeros((0, model.config["n_classes"]))
 
@@ -352,6 +355,9 @@ def train(cfg: TrainConfig) -> TrainResult:
     gen = torch.Generator().manual_seed(cfg.seed)
     start_epoch, best, history = 0, -1.0, []
     last = out / "last.pt"
+    if cfg.init_from and not (cfg.resume and last.exists()):
+        init = torch.load(cfg.init_from, map_location="cpu", weights_only=False)
+        model.load_state_dict(init["model"])
     if cfg.resume and last.exists():
         ck = torch.load(last, weights_only=False)
         model.load_state_dict(ck["model"])
