@@ -10,6 +10,7 @@ import pytest
 
 from semsynth.cli import main
 from semsynth.device import fit_frame, level_map, load_device, quantise
+from semsynth.device.fit import edges_lost
 from semsynth.labels import load_label_set, parse_label_set
 from semsynth.legibility import (
     information_transfer,
@@ -126,6 +127,13 @@ def test_quantise_binary_draws_footprint_outlines():
     assert q[2, 2] == 0 and q[0, 0] == 0 and int(q.sum()) == 16 + 1
 
 
+def test_edges_lost_hand_cases():
+    before = np.array([[0, 1], [1, 1]])
+    assert edges_lost(before, np.zeros((2, 2), int)) == 1.0  # both edges of the hole vanish
+    assert edges_lost(np.array([[1, 2, 3]]), quantise(np.array([[1, 2, 3]]), 2, "filled")) == 0.5
+    assert edges_lost(before, before) == 0.0
+
+
 def test_fit_basisr_onto_graphiti_reports_loss():
     src = load_device("basisr")
     frame = np.where(src.active_mask(), 1, -1).astype(np.int8)
@@ -144,8 +152,10 @@ def test_fit_basisr_onto_graphiti_reports_loss():
     assert rep["labels"][0]["pins_placed"] == 11 and res.frame.shape == (40, 60)
     r2, c2 = rep["labels"][0]["pin"]
     assert (res.frame[r2 - 2:r2 + 3, c2 - 2:c2 + 3] == 4).sum() == 11  # chair stamped at native size
-    assert 0 < rep["quantise_error"] < 0.1 and 0 < rep["resample_error"] < 0.5
+    # On 5 levels only a 4/5 contrast could go, and the frame has none.
+    assert rep["edges_lost"] == 0.0 and 0 < rep["resample_error"] < 0.2
     dot = fit_frame(frame, "basisr", "dotpad").report
+    assert dot["edges_lost"] > 0  # the hole next to the ground
     assert dot["holes_lost"] and dot["merged_levels"] == {"0": [0, 1, 2], "1": [3, 4, 5]}
 
 

@@ -118,10 +118,12 @@ def fit_frame(frame: np.ndarray, src: DeviceSpec | str, dst: DeviceSpec | str, p
 
     ``placements``: [{"semantic_class", "height_class" (0-2), "area_class", "pin": [row, col]}]
     (as in scene.json); with ``label_set`` they are stamped again at native size.
-    Report: scale, level map and merged source levels, resample_error (fraction of source
-    pins whose level differs after a round trip to the dst grid), quantise_error (fraction
-    of dst pins whose source level cannot be told from the device level), holes_lost, and
-    per label whether it survives (``labels``).
+    Report: scale, level map and merged source levels, holes_lost, height_classes_lost,
+    resample_error (fraction of source pins whose level differs after the round trip
+    src -> dst grid -> src, before quantisation: the geometric loss), edges_lost (fraction of
+    neighbouring pin pairs whose source levels differ but whose device levels are equal:
+    the contrast a finger can no longer feel), the restamped labels (pins placed of pins in
+    the label) and which labels of the set stay distinct on the device.
     """
     src, dst = load_device(src), load_device(dst)
     frame = np.asarray(frame, dtype=np.int8)
@@ -138,25 +140,15 @@ def fit_frame(frame: np.ndarray, src: DeviceSpec | str, dst: DeviceSpec | str, p
             if info is not None:
                 restamped.append(info)
     out = quantise(res, dst.n_levels, policy)
-    # Round trip src -> dst -> src on the grid, to count geometric loss.
-    back, _ = resample(res, dst, src)
-    act = src.active_mask()
-    resample_error = float((back[act] != frame[act]).mean()) if act.any() else 0.0
-    # A dst level is ambiguous for a pin when several source levels map onto it.
     merged = {int(d): [int(s) for s in np.flatnonzero(table == d)] for d in np.unique(table)}
-    dact = dst.active_mask() & (res >= 0)
-    amb = np.zeros_like(dact)
-    for lv in range(SOURCE_LEVELS):
-        if len(merged[int(table[lv])]) > 1:
-            amb |= res == lv
     report: dict[str, Any] = {
         "source": src.name, "device": dst.name, "policy": policy, **xform,
         "level_map": table.tolist(),
         "merged_levels": {str(d): s for d, s in merged.items() if len(s) > 1},
         "holes_lost": bool(table[0] == table[1]),
         "height_classes_lost": bool(len(set(table[3:].tolist())) < 3),
-        "resample_error": resample_error,
-        "quantise_error": float(amb[dact].mean()) if dact.any() else 0.0,
+        "resample_error": resample_error(frame, src, dst, xform),
+        "edges_lost": edges_lost(res, out),
         "labels": restamped,
     }
     if label_set is not None:
@@ -164,6 +156,32 @@ def fit_frame(frame: np.ndarray, src: DeviceSpec | str, dst: DeviceSpec | str, p
 
         report["labels_distinct"] = label_windows_distinct(label_set, dst, policy)
     return FitResult(out, dst, report)
+
+
+def resample_error(frame: np.ndarray, src: DeviceSpec, dst: DeviceSpec, xform: dict) -> float:
+    """Fraction of active source pins whose level is not the same after src -> dst -> src."""
+    res, _ = resample(frame, src, dst)
+    xy = src.pin_xy_mm()
+    x = xform["scale"] * xy[..., 0] + xform["offset_mm"][0]
+    y = xform["scale"] * xy[..., 1] + xform["offset_mm"][1]
+    r = np.floor(y / dst.pitch_mm).astype(int)
+    c = np.floor(x / dst.pitch_mm).astype(int)
+    ok = (r >= 0) & (r < dst.rows) & (c >= 0) & (c < dst.cols)
+    back = np.full(frame.shape, -1, np.int16)
+    back[ok] = res[r[ok], c[ok]]
+    act = src.active_mask()
+    return float((back[act] != frame[act]).mean()) if act.any() else 0.0
+
+
+def edges_lost(before: np.ndarray, after: np.ndarray) -> float:
+    """Fraction of 4-neighbour pin pairs (both active) that differ in ``before`` but not ``after``."""
+    lost = total = 0
+    for a, b, qa, qb in ((before[:, :-1], before[:, 1:], after[:, :-1], after[:, 1:]),
+                         (before[:-1], before[1:], after[:-1], after[1:])):
+        edge = (a >= 0) & (b >= 0) & (a != b)
+        total += int(edge.sum())
+        lost += int((edge & (qa == qb)).sum())
+    return lost / total if total else 0.0
 
 
 def _restamp(res: np.ndarray, dst: DeviceSpec, p: dict, xform: dict, src: DeviceSpec,
