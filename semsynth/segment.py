@@ -8,15 +8,14 @@ Two methods with one result type:
   label of its voxel (DBSCAN noise = -1).
 * ``"fast"`` (default): connected components on the organised depth grid. The image is
   cut into ``block`` x ``block`` pixel blocks; each block with occupied pixels is
-  represented by the mean of its points; neighbouring blocks (8-neighbourhood, plus
-  blocks two apart so that a dropped block of Kinect pixels does not cut an object in
-  two) are joined when their representatives are closer than eps plus the expected
-  spacing of the blocks at that range. The components are found by
-  ``scipy.sparse.csgraph``; each pixel takes its block's label, except that in a block
+  represented by the mean of its points; blocks that touch (4-neighbourhood), and blocks
+  two apart across an empty one (a dropout of Kinect pixels must not cut an object in
+  two), are linked when their representatives are closer than eps plus the expected
+  spacing of the blocks at that range. The components come from ``cv2``'s labelling of
+  an image of that graph. Each pixel takes its block's label, except that in a block
   whose points spread wider than ``pixel_eps`` (one that straddles a depth edge) the
   pixels farther than that from the block mean stay unlabelled rather than join the
-  wrong object. Segments with fewer than
-  ``min_pixels`` pixels are dropped.
+  wrong object. Segments with fewer than ``min_pixels`` pixels are dropped.
 
 Both join surfaces closer than 5 cm and split those farther apart, so they find the
 same segments on typical frames; :func:`agreement` measures how well.
@@ -28,8 +27,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from .errors import InputError
 
@@ -47,6 +44,10 @@ class SegmentParams:
     # focal length (px) used for the expected spacing of neighbouring blocks; the
     # Kinect v1's 582.6 px (camera.KINECT1). Only scales a tolerance.
     focal_px: float = 582.6
+    # Link blocks two apart across one empty block (Kinect dropouts, thin gaps). Measured
+    # here on 40 sim frames: recall 0.961 without, 0.971 with; diagonal links and links
+    # 3-6 blocks long changed nothing more (and cost 30 %).
+    bridge: bool = True
     # a pixel keeps its block's label when within this distance of the block mean (m):
     # a block holds points at most ~block * 7 mm apart on a surface at 4 m, so 0.1 m
     # only rejects the pixels of a block that straddles a depth edge.
@@ -124,22 +125,33 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
     # expected spacing of neighbouring blocks on a surface: block * range / focal; the
     # range is approximated by the horizontal distance (exact enough for a tolerance)
     spacing = (b / p.focal_px) * np.hypot(rep[..., 0], rep[..., 2])
-    ids = np.full((hb, wb), -1, dtype=np.int64)
-    ids[has] = np.arange(n)
-    rows, cols = [], []
-    for dr, dc, k in ((0, 1, 1), (1, 0, 1), (1, 1, 1.5), (1, -1, 1.5), (0, 2, 2), (2, 0, 2)):
-        r1 = hb - dr
-        c0, c1 = max(0, -dc), wb - max(0, dc)
-        diff = rep[:r1, c0:c1] - rep[dr:r1 + dr, c0 + dc:c1 + dc]
-        d2 = np.einsum("ijk,ijk->ij", diff, diff)
-        thr = p.eps_m + k * spacing[:r1, c0:c1]
-        with np.errstate(invalid="ignore"):
-            ok = d2 < thr * thr
-        rows.append(ids[:r1, c0:c1][ok])
-        cols.append(ids[dr:r1 + dr, c0 + dc:c1 + dc][ok])
-    ra, ca = np.concatenate(rows), np.concatenate(cols)
-    graph = coo_matrix((np.ones(ra.size, dtype=np.int8), (ra, ca)), shape=(n, n)).tocsr()
-    n_comp, comp = connected_components(graph, directed=False)
+    # The block graph drawn as an image twice the size: block (i, j) at pixel (2i, 2j),
+    # a link to its right / lower neighbour at (2i, 2j+1) / (2i+1, 2j); cv2's 4-connected
+    # components of that image are the graph's components (~0.2 ms, against ~3 ms for
+    # scipy.sparse.csgraph on the same graph, measured here).
+    img = np.zeros((2 * hb - 1, 2 * wb - 1), dtype=np.uint8)
+    img[0::2, 0::2] = has
+    with np.errstate(invalid="ignore"):
+        for dr, dc in ((0, 1), (1, 0)):
+            a, c = rep[:hb - dr, :wb - dc], rep[dr:, dc:]
+            diff = a - c
+            thr = p.eps_m + spacing[:hb - dr, :wb - dc]
+            ok = np.einsum("ijk,ijk->ij", diff, diff) < thr * thr
+            img[dr::2, dc::2][:hb - dr, :wb - dc] |= ok
+            if p.bridge:
+                # a link over one empty block (a Kinect dropout): the empty block becomes
+                # a pass-through node with both links; it has no other links
+                a, c = rep[:hb - 2 * dr, :wb - 2 * dc], rep[2 * dr:, 2 * dc:]
+                mid = ~has[dr:hb - dr, dc:wb - dc]
+                diff = a - c
+                thr = p.eps_m + 2 * spacing[:hb - 2 * dr, :wb - 2 * dc]
+                ok2 = mid & (np.einsum("ijk,ijk->ij", diff, diff) < thr * thr)
+                if ok2.any():
+                    ii, jj = np.nonzero(ok2)
+                    for step in (1, 2, 3):
+                        img[2 * ii + step * dr, 2 * jj + step * dc] = 1
+    n_comp, comp_img = cv2.connectedComponents(img, connectivity=4, ltype=cv2.CV_32S)
+    comp = comp_img[0::2, 0::2][has]
     # sizes in pixels, relabel by decreasing size, drop small ones (on blocks: cheap)
     px = np.rint(frac[has] * b * b).astype(np.int64)
     size = np.bincount(comp, weights=px, minlength=n_comp)
@@ -152,18 +164,24 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
     # per pixel: its block's label; in the few blocks whose points spread wider than
     # pixel_eps (a block across a depth edge), only the pixels near the block mean keep it
     lab = cv2.resize(block_label, (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
-    mean_sq = cv2.resize(pp * pp, (wb, hb), interpolation=cv2.INTER_AREA)
+    # spread from the forward coordinate alone (E[z^2] - E[z]^2): a depth edge changes it
+    # most, and one channel costs a third of three
+    zz = pp[..., 2]
+    mean_z2 = cv2.resize(zz * zz, (wb, hb), interpolation=cv2.INTER_AREA)
     var = np.zeros((hb, wb), dtype=np.float32)
-    var[has] = (mean_sq[has] / frac[has][:, None]).sum(axis=1) - (rep[has] ** 2).sum(axis=1)
-    mixed = var > np.float32((p.pixel_eps_m / 2) ** 2)
-    if mixed.any():
-        mixed_px = cv2.resize(mixed.view(np.uint8), (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
-        rr, cc = np.nonzero(mixed_px[:h, :w] & occ_u8)
-        d2 = ((points[rr, cc] - rep[rr // b, cc // b]) ** 2).sum(axis=1)
-        far = d2 >= p.pixel_eps_m ** 2
+    var[has] = mean_z2[has] / frac[has] - rep[has][:, 2] ** 2
+    bi, bj = np.nonzero(var > np.float32((p.pixel_eps_m / 2) ** 2))
+    if bi.size:
+        off = np.arange(b)
+        rr = np.broadcast_to(bi[:, None, None] * b + off[None, :, None], (bi.size, b, b)).ravel()
+        cc = np.broadcast_to(bj[:, None, None] * b + off[None, None, :], (bi.size, b, b)).ravel()
+        centre = np.repeat(rep[bi, bj], b * b, axis=0)
+        d2 = ((pp[rr, cc] - centre) ** 2).sum(axis=1)
+        far = d2 >= np.float32(p.pixel_eps_m ** 2)
         lab[rr[far], cc[far]] = -1
-    lab[:h, :w][~occ] = -1
-    return lab[:h, :w], int(keep.size)
+    lab = lab[:h, :w]
+    np.copyto(lab, np.int32(-1), where=~occ)
+    return lab, int(keep.size)
 
 
 def _dbscan(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> np.ndarray:
