@@ -50,7 +50,7 @@ def train(steps: int, out: Path, seed: int = 0, label_set: str = "zatout2021", d
     env = Monitor(PPOSearchEnv(label_set=label_set, device=device))
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0,
                 n_steps=1024, batch_size=256, n_epochs=5, learning_rate=3e-4, gamma=0.99, ent_coef=0.0,
-                policy_kwargs={"net_arch": [64, 64]})
+                policy_kwargs={"net_arch": [64, 64], "log_std_init": -0.5})
     model.learn(total_timesteps=steps, callback=Bar())
     out.parent.mkdir(parents=True, exist_ok=True)
     model.save(str(out))

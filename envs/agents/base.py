@@ -9,8 +9,9 @@ read the scene.
 
 Felt map
     Each step the percept is attributed to the pins under the patch at the mean point of the
-    step's path, weighted by ``exp(-(displacement / pitch)^2)``: slow touches count, swipes
-    barely. The map holds the weighted mean level of every pin.
+    step's path, weighted by ``exp(-4 (displacement / pitch)^2)``: slow touches count, swipes
+    barely (they still reveal that something is raised). The map holds the weighted mean level
+    of every pin; an inspection first forgets what was felt in its window at speed.
 Identification (template matching under the finger model)
     Each label of the set, rendered at each height class on a footprint and quantised to the
     device's levels (:func:`semsynth.device.fit.quantise`, the same policy as the env), is
@@ -127,7 +128,8 @@ class ScriptedAgent:
     name = "scripted"
     search_speed = 0.8  # chosen here: 80 mm/s, a brisk scan that still blurs less than one pin per step
     inspect_speed = 0.3  # chosen here: 30 mm/s, reading speed for a label (about braille reading pace)
-    accept = 0.35  # chosen here: mean squared level error under which a match is trusted
+    accept = 0.25  # chosen here: mean squared level error under which a match is trusted
+    margin = 0.05  # chosen here: ... and by which it must beat the second-best label
 
     def __init__(self, env, seed: int | None = None):
         self.env: TactileEnv = env.unwrapped
@@ -202,7 +204,7 @@ class ScriptedAgent:
         self.vel = (float(obs["velocity"][0]), float(obs["velocity"][1]))
         disp = math.hypot(x - px, y - py)
         mx, my = px + 0.625 * (x - px), py + 0.625 * (y - py)  # mean of the env's path points
-        w = 1.0 if still else math.exp(-((disp / self.p) ** 2))
+        w = 1.0 if still else math.exp(-4.0 * (disp / self.p) ** 2)
         t = np.asarray(obs["touch"])
         cr, cc = int(my // self.p), int(mx // self.p)
         rr, cc_ = cr + self._dr, cc + self._dc
@@ -270,6 +272,11 @@ class ScriptedAgent:
         """Slow local raster over the label window around ``centre`` (pins)."""
         half = self.ident.half + 1
         cr, cc = centre
+        r0, c0 = max(0, cr - half - 1), max(0, cc - half - 1)
+        win = (slice(r0, cr + half + 2), slice(c0, cc + half + 2))
+        fast = self.map.w[win] < 0.3  # felt only at speed: forget it, read it again slowly
+        self.map.sum[win][fast] = 0.0
+        self.map.w[win][fast] = 0.0
         rows = list(range(cr - half + self.r, cr + half - self.r + 1, self.k))
         if not rows or rows[-1] < cr + half - self.r:
             rows.append(cr + half - self.r)
@@ -279,22 +286,40 @@ class ScriptedAgent:
             yield from self._goto(*self.centre_mm(row, a), self.inspect_speed, watch=False, brake=False)
             yield from self._goto(*self.centre_mm(row, b), self.inspect_speed, watch=False, brake=False)
 
-    def _handle(self, cand: tuple[int, int]) -> Generator:
-        """Inspect a candidate, identify it and act for the task."""
+    def _label_centre(self, near: tuple[int, int]) -> tuple[int, int]:
+        """Centre of the bounding box of the label-level pins felt around ``near``."""
+        h = self.ident.half + 2
+        r0, c0 = max(0, near[0] - h), max(0, near[1] - h)
+        sub = np.nan_to_num(self.map.level()[r0:near[0] + h + 1, c0:near[1] + h + 1], nan=-1.0)
+        hits = np.argwhere(sub >= self.label_thr)
+        if not len(hits):
+            return near
+        lo, hi = hits.min(axis=0), hits.max(axis=0)
+        return int((lo[0] + hi[0]) // 2 + r0), int((lo[1] + hi[1]) // 2 + c0)
+
+    def _read(self, cand: tuple[int, int]) -> Generator:
+        """Inspect around ``cand``, re-centre on the felt label, inspect again if it moved; match."""
         self.handled.append(cand)
         yield from self._inspect(cand)
-        m = self.identify(cand)
-        if m is not None and (m.centre != cand):
-            # refine: look again around the best centre, with a smaller search
+        c2 = self._label_centre(cand)
+        if max(abs(c2[0] - cand[0]), abs(c2[1] - cand[1])) > 1:
+            self.handled[-1] = c2
+            yield from self._inspect(c2)
+        m = self.identify(c2)
+        if m is not None and m.known < 0.9:
             self.handled[-1] = m.centre
-            if m.known < 0.9:
-                yield from self._inspect(m.centre)
+            yield from self._inspect(m.centre)
             m = self.identify(m.centre, shift=1) or m
+        return m
+
+    def _handle(self, cand: tuple[int, int]) -> Generator:
+        """Inspect a candidate, identify it and act for the task."""
+        m = yield from self._read(cand)
         if m is None:
             return
         self.handled[-1] = m.centre
         self.matches.append(m)
-        trusted = m.score <= self.accept
+        trusted = m.score <= self.accept and m.second - m.score >= self.margin
         if not trusted:
             return
         self.found.append(m)
@@ -307,13 +332,7 @@ class ScriptedAgent:
 
     def _main(self) -> Iterator:
         if self.task == "identify":
-            cand = self.pin(*self.prev)
-            self.handled.append(cand)
-            yield from self._inspect(cand)
-            m = self.identify(cand)
-            if m is not None and m.known < 0.9:
-                yield from self._inspect(m.centre)
-                m = self.identify(m.centre, shift=1) or m
+            m = yield from self._read(self.pin(*self.prev))
             yield Answer(m.label if m is not None else self.answers[0])
             return
         for wp in self.search():

@@ -12,8 +12,12 @@ Policy input (a flat float32 vector, MlpPolicy): touch / 255 (k*k), position (2)
 time (1), the locate target one-hot (n labels), and the agent's own memory of where it has
 been: the fraction of active pins felt in each cell of a ``GRID`` coarse grid over the device.
 
-Training (:mod:`envs.train_ppo`) runs :class:`PPOSearchEnv`: one policy step = one env step,
-or, when a candidate is met, the whole inspection (its reward summed). Its reward is the
+Action: a direction (Box(2), normalised; the finger moves at the scripted agents' search speed,
+80 mm/s) held for ``ACTION_REPEAT`` env steps (0.2 s): a heading, not a jitter at 25 Hz, which
+also shortens the horizon the policy must plan over five-fold.
+
+Training (:mod:`envs.train_ppo`) runs :class:`PPOSearchEnv`: one policy step = ``ACTION_REPEAT``
+env steps, or, when a candidate is met, the whole inspection (its reward summed). Its reward is the
 locate reward plus a training-only coverage bonus (``coverage_bonus`` x the fraction of active
 pins newly felt) that tells the policy early on that new ground is worth visiting; evaluation
 uses the plain locate success.
@@ -32,6 +36,7 @@ from semsynth.errors import InputError
 from .base import ScriptedAgent
 
 GRID = (6, 8)  # chosen here: cells of about 10 x 10 pins on basisr, ~3 finger widths
+ACTION_REPEAT = 5  # chosen here: env steps per policy decision (0.2 s at 25 Hz)
 NEED_POLICY = object()  # yielded by the behaviour when the policy must choose the velocity
 DEFAULT_POLICY = Path(__file__).resolve().parent.parent / "policies" / "ppo_locate_zatout2021.zip"
 
@@ -55,7 +60,20 @@ class LearnedSearchAgent(ScriptedAgent):
 
     def reset(self, obs, info):
         super().reset(obs, info)
-        self._felt_active = 0.0
+        self._held = 0  # env steps left on the current policy heading
+        self._heading = (0.0, 0.0)
+
+    def heading(self, a) -> tuple[float, float]:
+        """Policy action -> finger velocity command: the direction of ``a`` at search speed."""
+        ax, ay = float(np.clip(a[0], -1, 1)), float(np.clip(a[1], -1, 1))
+        n = (ax * ax + ay * ay) ** 0.5
+        if n < 1e-6:
+            return 0.0, 0.0
+        return ax / n * self.search_speed, ay / n * self.search_speed
+
+    def hold(self, a) -> None:
+        self._heading = self.heading(a)
+        self._held = ACTION_REPEAT
 
     def _main(self):
         while True:
@@ -102,8 +120,11 @@ class PPOAgent(LearnedSearchAgent):
     def next_command(self, obs, info):
         cmd = super().next_command(obs, info)
         if cmd is NEED_POLICY:
-            a, _ = self.model.predict(self.policy_obs(), deterministic=True)
-            return float(np.clip(a[0], -1, 1)), float(np.clip(a[1], -1, 1))
+            if self._held <= 0:
+                a, _ = self.model.predict(self.policy_obs(), deterministic=True)
+                self.hold(a)
+            self._held -= 1
+            return self._heading
         return cmd
 
 
@@ -139,12 +160,14 @@ class PPOSearchEnv(gym.Env):
             raise ValueError("action contains NaN or inf")
         total = 0.0
         cmd = self._pending
-        used = False
+        agent = self.agent
+        agent.hold(a)
         while True:
             if cmd is NEED_POLICY:
-                if used:
+                if agent._held <= 0:
                     break
-                cmd, used = (float(a[0]), float(a[1])), True
+                agent._held -= 1
+                cmd = agent._heading
             obs, r, te, tr, info = self.inner.step(self.agent.encode(cmd))
             total += r
             if te or tr:

@@ -1,0 +1,131 @@
+"""Explorer agents (issue #5): identification step, search patterns, CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401
+from envs.agents import AGENTS, SCRIPTED, make_agent, run_episodes
+from envs.agents.base import Identifier
+from envs.layouts import Scene, SceneObject, stamp
+from semsynth.errors import InputError
+
+
+@pytest.mark.parametrize("device", ["basisr", "graphiti"])
+def test_template_matching_names_every_label_from_a_perfect_map(device):
+    env = gym.make("SemSynth/TactileIdentify-v0", device=device).unwrapped
+    ident = Identifier(env)
+    spec = env.spec_device
+    for name, lab in env.label_set.labels.items():
+        for h in range(3):
+            frame = np.where(spec.active_mask(), 1, -1).astype(np.int8)
+            cr, cc = spec.rows // 2, spec.cols // 2
+            frame[cr - 5:cr + 6, cc - 5:cc + 6] = 2
+            stamp(frame, lab.render(3 + h), cr + 1, cc - 1)  # off the guessed centre by (1, -1)
+            shown = env.device_frame(Scene(frame, ()))
+            m = ident.match(shown.astype(float), np.ones(shown.shape, bool), (cr, cc))
+            assert m.label == name, (name, h, m)
+            assert m.centre == (cr + 1, cc - 1)
+            assert m.score < 1e-9 and m.second > m.score
+
+
+@pytest.mark.parametrize("agent", list(SCRIPTED))
+def test_every_scripted_agent_identifies_labels(agent):
+    env = gym.make("SemSynth/TactileIdentify-v0")
+    a = make_agent(agent, env, seed=0)
+    _, s = run_episodes(env, a, 5, seed=100)
+    assert s["success_rate"] >= 0.8
+    assert s["mean_time_s"] < 10.0  # it reads the label under the finger, it does not time out
+
+
+def test_identify_discrete_variant():
+    env = gym.make("SemSynth/TactileIdentify-Discrete-v0")
+    _, s = run_episodes(env, make_agent("raster", env, seed=0), 4, seed=200)
+    assert s["success_rate"] >= 0.75
+
+
+def _single_object_scene(spec, label_set, label, at):
+    frame = np.where(spec.active_mask(), 1, -1).astype(np.int8)
+    r, c = at
+    frame[r - 5:r + 6, c - 5:c + 6] = 2
+    stamp(frame, label_set.labels[label].render(4), r, c)
+    return Scene(frame, (SceneObject(label, label_set.labels[label].classes[0], (r, c), 1, 1, (r - 5, c - 5, r + 6, c + 6)),),
+                 "test")
+
+
+@pytest.mark.parametrize("agent", list(SCRIPTED))
+def test_locate_finds_a_lone_target_and_says_absent_when_it_is(agent):
+    base = gym.make("SemSynth/TactileLocate-v0").unwrapped
+    spec, ls = base.spec_device, base.label_set
+    scene = _single_object_scene(spec, ls, "table", (20, 41))
+    ok = 0
+    for seed in range(3):
+        env = gym.make("SemSynth/TactileLocate-v0", scene=scene, target="table", p_absent=0.0, time_budget_s=60)
+        _, s = run_episodes(env, make_agent(agent, env, seed=seed), 1, seed=seed)
+        ok += s["success_rate"]
+    assert ok >= 2  # the one footprint on an empty display is found within 60 s
+    env = gym.make("SemSynth/TactileLocate-v0", scene=scene, target="chair", time_budget_s=60)
+    results, _ = run_episodes(env, make_agent(agent, env, seed=0), 1, seed=0)
+    assert results[0].answer == "not_present"  # it read the table and did not call it a chair
+
+
+def test_survey_reports_are_mostly_right():
+    env = gym.make("SemSynth/TactileSurvey-v0", time_budget_s=60)
+    results, s = run_episodes(env, make_agent("scan_probe", env, seed=0), 3, seed=300)
+    precision = [r.info["precision"] for r in results if r.info["n_reports"]]
+    assert precision and np.mean(precision) >= 0.8
+
+
+def test_random_agent_is_reproducible_and_seed_dependent():
+    env = gym.make("SemSynth/TactileLocate-v0")
+    r1, _ = run_episodes(env, make_agent("random", env, seed=1), 2, seed=5)
+    r2, _ = run_episodes(env, make_agent("random", env, seed=1), 2, seed=5)
+    assert [(r.steps, r.reward) for r in r1] == [(r.steps, r.reward) for r in r2]
+
+
+def test_unknown_agent_is_an_input_error():
+    env = gym.make("SemSynth/TactileLocate-v0")
+    with pytest.raises(InputError, match="unknown agent"):
+        make_agent("teleport", env)
+    assert "ppo" in AGENTS
+
+
+def test_cli_explore_json(capsys):
+    from semsynth.cli import main
+
+    rc = main(["explore", "--agent", "spiral", "--env", "SemSynth/TactileIdentify-v0", "--episodes", "2",
+               "--seed", "4", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["agent"] == "spiral" and out["episodes"] == 2 and len(out["results"]) == 2
+    assert [r["seed"] for r in out["results"]] == [4, 5]
+    assert main(["explore", "--agent", "raster", "--env", "SemSynth/Nope-v0"]) == 2
+
+
+def test_ppo_search_env_passes_sb3_check_and_policy_runs(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_checker import check_env
+
+    from envs.agents.ppo import PPOSearchEnv
+
+    env = PPOSearchEnv(time_budget_s=3.0)
+    check_env(env, warn=True)
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, device="cpu", seed=0,
+                policy_kwargs={"net_arch": [16]})
+    model.learn(64)
+    path = tmp_path / "p.zip"
+    model.save(str(path))
+    genv = gym.make("SemSynth/TactileLocate-v0", time_budget_s=3.0)
+    results, s = run_episodes(genv, make_agent("ppo", genv, policy=str(path)), 2, seed=0)
+    assert len(results) == 2 and all(r.steps <= 75 for r in results)
+    with pytest.raises(InputError):
+        make_agent("ppo", gym.make("SemSynth/TactileLocate-v0"), policy=str(tmp_path / "missing.zip"))
