@@ -137,6 +137,7 @@ def parse_label_set(text: str, source: str = "<string>") -> LabelSet:
     pending: tuple[str, tuple[str, ...], int] | None = None
     rows: list[str] = []
     cell: tuple[int, int] | None = None
+    label_lines: list[int] = []
     lines = text.splitlines()
 
     def err(msg: str, line: int | None) -> InputError:
@@ -155,6 +156,7 @@ def parse_label_set(text: str, source: str = "<string>") -> LabelSet:
         if not (pat != LEAVE).any():
             raise err(f"label {name!r} raises no pin", at)
         labels[name] = Label(name, pat, classes)
+        label_lines.append(at)
         pending, rows = None, []
 
     for i, raw in enumerate(lines, start=1):
@@ -187,6 +189,8 @@ def parse_label_set(text: str, source: str = "<string>") -> LabelSet:
         if pending is not None and (rows or ":" not in line):
             raise err(f"bad pattern row {line!r}: use '.', '#' or a digit 0-9", i)
         if ":" in line and pending is None:
+            if labels:
+                raise err("header fields must come before the first label", i)
             key, _, value = line.partition(":")
             key = key.strip()
             value = value.split(" #", 1)[0].strip()
@@ -214,7 +218,7 @@ def parse_label_set(text: str, source: str = "<string>") -> LabelSet:
     radii: tuple[int, ...] = ()
     if kind == "disc":
         if labels:
-            raise err("a disc set holds no patterns", next(iter(labels.values())) and 1)
+            raise err("a disc set holds no patterns (kind: disc draws its discs itself)", label_lines[0])
         if "disc_radius_pins" not in header or "classes" not in header:
             raise err("a disc set needs 'disc_radius_pins:' and 'classes:'", 1)
         value, ln = header["disc_radius_pins"]

@@ -76,6 +76,9 @@ def test_parse_small_set_with_absolute_digit():
     (GOOD.replace("..2\n", "..2\n...\n"), 11, "more than 2 rows"),
     (GOOD.replace(".#.\n", "").replace("label b", "label b"), 6, "1 rows"),
     (GOOD.replace("label b: put_on, put_in", "label b: sit"), None, "claimed by both"),
+    (GOOD + "\nname: again\n", 12, "before the first label"),
+    (GOOD.replace("cell: 2x3", "cell: 2x3\nkind: disc"), 5, "disc set holds no patterns"),
+    (GOOD.replace("cell: 2x3", "cell: 2x3\nkind: round"), 4, "kind must be"),
 ])
 def test_bad_label_files_name_file_and_line(tmp_path, text, line, words):
     f = tmp_path / "bad.labels"

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -81,6 +82,11 @@ class DeviceSpec:
         return np.stack([(c + 0.5) * self.pitch_mm, (r + 0.5) * self.pitch_mm], axis=-1)
 
     def active_mask(self) -> np.ndarray:
+        """(rows, cols) bool: pins that exist on the device (a fresh copy; computed once)."""
+        return self._active.copy()
+
+    @cached_property
+    def _active(self) -> np.ndarray:
         """(rows, cols) bool: pins that exist on the device.
 
         For a trapezoid, a pin exists when its centre lies inside the trapezoid, centred
