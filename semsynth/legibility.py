@@ -78,7 +78,13 @@ def label_windows(label_set: LabelSet, spec: DeviceSpec, finger: FingerModel, po
             src[i, k, top:top + ph, left:left + pw] = np.where(rendered == LEAVE, block, rendered)
     dev = table[src]
     blank = heights_of[table[np.full((H, W), bg)]]
-    return Windows(names, heights_of[dev], dev, blank, (margin + h // 2, margin + w // 2), margin, bg)
+    heights = heights_of[dev]
+    sd_pins = finger.spatial_sd_mm / spec.pitch_mm
+    if sd_pins > 0.05:  # the finger's spatial low-pass (see FingerModel.spatial_sd_mm)
+        from scipy.ndimage import gaussian_filter
+
+        heights = gaussian_filter(heights, sigma=(0, 0, sd_pins, sd_pins), mode="nearest")
+    return Windows(names, heights, dev, blank, (margin + h // 2, margin + w // 2), margin, bg)
 
 
 def _shifts(max_shift: int) -> np.ndarray:
@@ -301,6 +307,7 @@ def legibility(label_set: LabelSet | str, device: DeviceSpec | str = "basisr",
         "finger": finger.to_dict(), "policy": policy, "max_shift_pins": max_shift,
         "n_trials_per_label": n_trials, "seed": seed,
         "patch_pins": int(patch.sum()),
+        "pins_resolved": finger.resolves(spec.pitch_mm),
         "distances_mm": dist.round(4).tolist(),
         "min_distance_mm": round(mind, 4),
         "min_distance_dprime": round(mind / finger.noise_mm, 3) if finger.noise_mm > 0 else None,

@@ -57,6 +57,17 @@ class FingerModel:
         if self.patch_mm <= 0:
             raise InputError(f"finger patch_mm must be > 0, got {self.patch_mm!r}")
 
+    @property
+    def spatial_sd_mm(self) -> float:
+        """Spatial blur of the percept (sd, mm): half the grating threshold. A grating of
+        period 2 * grating_mm is then just resolved; pins 2.4-3 mm apart blur by < 1e-4 into
+        their neighbours, i.e. they are felt one by one, as the issue's figures say."""
+        return 0.5 * self.grating_mm
+
+    def resolves(self, pitch_mm: float) -> bool:
+        """Whether neighbouring pins are felt one by one (pitch above the grating period)."""
+        return pitch_mm >= 2.0 * self.grating_mm
+
     def radius_pins(self, pitch_mm: float) -> int:
         """Largest pin offset (along a row) whose centre lies inside the patch."""
         return int(math.floor(0.5 * self.patch_mm / pitch_mm + 1e-9))

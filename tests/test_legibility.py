@@ -40,6 +40,13 @@ def test_self_distance_zero_and_hand_computed_pair():
     assert dp["min_distance_mm"] == pytest.approx(math.sqrt(2) * 0.7, abs=1e-4)
 
 
+def test_coarse_finger_blurs_neighbouring_pins():
+    fine = legibility("zatout2021", "basisr", n_trials=20).report
+    coarse = legibility("zatout2021", "basisr", FingerModel(grating_mm=4.0), n_trials=20).report
+    assert fine["pins_resolved"] and not coarse["pins_resolved"]
+    assert coarse["min_distance_mm"] < 0.9 * fine["min_distance_mm"]
+
+
 def test_shift_invariance_a_moved_pin_is_the_same_label():
     s = _set("label a: sit\n#..\n...\n...\n\nlabel b: put_on\n...\n.#.\n...\n")
     win = label_windows(s, load_device("basisr"), FingerModel())
