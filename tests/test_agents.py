@@ -19,9 +19,10 @@ from envs.layouts import Scene, SceneObject, stamp
 from semsynth.errors import InputError
 
 
-@pytest.mark.parametrize("device", ["basisr", "graphiti"])
-def test_template_matching_names_every_label_from_a_perfect_map(device):
-    env = gym.make("SemSynth/TactileIdentify-v0", device=device).unwrapped
+@pytest.mark.parametrize(("device", "label_set"), [("basisr", "zatout2021"), ("graphiti", "zatout2021"),
+                                                   ("basisr", "distinct5"), ("dotpad", "distinct5")])
+def test_template_matching_names_every_label_from_a_perfect_map(device, label_set):
+    env = gym.make("SemSynth/TactileIdentify-v0", device=device, label_set=label_set).unwrapped
     ident = Identifier(env)
     spec = env.spec_device
     for name, lab in env.label_set.labels.items():
