@@ -358,3 +358,27 @@ def test_batched_fingers_match_the_env():
         np.testing.assert_array_equal(touch[2], obs["touch"])
     with pytest.raises(ValueError, match="NaN"):
         bf.step(np.full((3, 2), np.nan))
+
+
+def test_scene_from_a_depth_frame_through_the_pipeline(tmp_path):
+    from semsynth.camera import Camera
+    from semsynth.sim import demo_scene, render
+
+    camera = Camera.preset("kinect1")
+    scene = demo_scene()
+    frame = render(scene, camera, scene.pose, noise=False, seed=0)
+    path = tmp_path / "depth.npy"
+    np.save(path, np.nan_to_num(frame.depth, nan=0.0).astype(np.float32))
+    env = gym.make("SemSynth/TactileExplore-v0", scene=str(path)).unwrapped
+    env.reset(seed=0)
+    f = env.scene.frame
+    assert f.shape == (61, 83) and (f >= 2).sum() > 20  # the pipeline drew footprints on the pins
+    assert ((f == -1) == ~env.spec_device.active_mask()).all()
+
+
+def test_human_render_mode_runs_headless():
+    env = gym.make("SemSynth/TactileIdentify-v0", render_mode="human", time_budget_s=0.2)
+    env.reset(seed=0)
+    for _ in range(3):
+        assert env.step(np.array([0.5, 0.0, -1.0], np.float32))[0] is not None
+    env.close()
