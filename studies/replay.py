@@ -258,12 +258,15 @@ def confusions(rows: list[dict[str, Any]], classes: list[str] | None = None) -> 
 
     Rows are the presented class. Identify columns are the class named; locate columns the class
     of the object the finger pointed at ("nothing": no object within the radius, "absent":
-    declared not there). Information transfer is reported for identify, where it is defined.
+    declared not there), over the trials whose target was on the display (trials without it
+    are counted as ``absent_trials`` / ``correct_rejections``). ``accuracy`` is over the rows. Information transfer is reported for identify, where it is defined.
     """
     out: dict[str, Any] = {}
     keys = sorted({(r["label_set"], r["task"]) for r in rows if not r["practice"]})
     for ls, task in keys:
         rs = [r for r in rows if not r["practice"] and r["label_set"] == ls and r["task"] == task]
+        absent = [r for r in rs if not r["present"]]
+        rs = [r for r in rs if r["present"]]  # a locate confusion is over trials whose target was there
         truth = [r["target"] for r in rs]
         cls = classes or sorted(set(truth))
         cls = [c for c in cls if c in set(truth)] or sorted(set(truth))
@@ -277,6 +280,9 @@ def confusions(rows: list[dict[str, Any]], classes: list[str] | None = None) -> 
             m = m[: len(cls)]
         entry = {"label_set": ls, "task": task, "classes": cls, "columns": cols, "matrix": m.tolist(),
                  "accuracy": accuracy(np.array([r["correct"] for r in rs]))}
+        if absent:
+            entry["absent_trials"] = len(absent)
+            entry["correct_rejections"] = int(sum(r["correct"] for r in absent))
         if task == "identify":
             entry["information_transfer_bits"] = information_transfer_bits(m)
             entry["max_bits"] = math.log2(len(cls)) if cls else 0.0

@@ -14,7 +14,7 @@ pygame = pytest.importorskip("pygame")
 
 from studies.game import StudyGame  # noqa: E402
 from studies.log import read_log  # noqa: E402
-from studies.replay import replay_logs  # noqa: E402
+from studies.replay import confusions, replay_logs  # noqa: E402
 from studies.scenes import target_object  # noqa: E402
 
 PROTO = """\
@@ -132,6 +132,12 @@ def test_scripted_session_replays_to_its_recorded_answers(tmp_path):
         if r["present"]:
             assert r["first_contact_s"] is not None and r["first_contact_s"] < r["time_to_answer_s"]
             assert r["path_length_mm"] > 10
+    conf = confusions(rows)
+    for ls in ("zatout2021", "copy"):
+        c = conf[f"{ls}/locate"]
+        n_loc = sum(r["task"] == "locate" and r["label_set"] == ls for r in rows)
+        assert sum(map(sum, c["matrix"])) + c.get("absent_trials", 0) == n_loc
+    assert sum(c.get("absent_trials", 0) for c in conf.values()) == 2
     # every frame gave one sample at 60 Hz
     rec = read_log(res.log_path).trials[0]
     assert np.allclose(np.diff(rec.t), 1 / 60, atol=1e-4)
