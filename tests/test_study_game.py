@@ -133,7 +133,7 @@ def test_scripted_session_replays_to_its_recorded_answers(tmp_path):
             assert r["first_contact_s"] is not None and r["first_contact_s"] < r["time_to_answer_s"]
             assert r["path_length_mm"] > 10
     conf = confusions(rows)
-    for ls in ("zatout2021", "copy"):
+    for ls in {r["label_set"] for r in rows}:
         c = conf[f"{ls}/locate"]
         n_loc = sum(r["task"] == "locate" and r["label_set"] == ls for r in rows)
         assert sum(map(sum, c["matrix"])) + c.get("absent_trials", 0) == n_loc
