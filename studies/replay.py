@@ -288,3 +288,30 @@ def confusions(rows: list[dict[str, Any]], classes: list[str] | None = None) -> 
             entry["max_bits"] = math.log2(len(cls)) if cls else 0.0
         out[f"{ls}/{task}"] = entry
     return out
+
+
+def verify_scenes(log: SessionLog, protocol) -> list[str]:
+    """Rebuild every trial's scene from the protocol and its logged seed; list the mismatches.
+
+    The log holds the frame itself, so replay never needs this; it checks that a log and a
+    protocol belong together and that scene generation has not changed since the log was written.
+    """
+    from semsynth.labels import load_label_set
+
+    from .protocol import TrialSpec
+    from .scenes import build_scene
+
+    problems = []
+    specs: dict[str, Any] = {}
+    sets: dict[str, Any] = {}
+    for rec in log.trials:
+        tr = TrialSpec.from_json(rec.spec)
+        dev = str(rec.session.get("device"))
+        spec = specs.get(dev) or specs.setdefault(dev, load_device(dev))
+        ls = sets.get(tr.label_set) or sets.setdefault(tr.label_set, load_label_set(tr.label_set))
+        frame = build_scene(spec, ls, tr, protocol.answer_classes).frame
+        if not np.array_equal(frame, rec.frame):
+            n = int((frame != rec.frame).sum()) if frame.shape == rec.frame.shape else -1
+            problems.append(f"{rec.path}:{rec.line}: trial {rec.index}: the logged frame differs from the "
+                            f"protocol's scene ({'shape' if n < 0 else f'{n} pins'})")
+    return problems

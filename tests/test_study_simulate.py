@@ -10,7 +10,7 @@ import pytest
 from semsynth.cli import main
 from studies.log import read_log
 from studies.protocol import load_protocol, session_plan
-from studies.replay import replay_logs
+from studies.replay import replay_logs, verify_scenes
 from studies.simulate import simulate_participant
 from studies.sweep import cells, run_sweep
 
@@ -55,6 +55,9 @@ def test_simulated_participant_writes_a_replayable_log(proto, tmp_path):
             assert r["correct"] == r["correct_logged"]
             assert r["time_to_answer_s"] <= 8.0 + 1e-6
         assert r["n_samples"] > 1
+    assert verify_scenes(log, load_protocol(proto)) == []  # the logged frames are the protocol's scenes
+    log.trials[0].frame[log.trials[0].frame == 1] = 0
+    assert len(verify_scenes(log, load_protocol(proto))) == 1
     ident = [r for r in rows if r["task"] == "identify"]
     assert all(r["first_contact_s"] == 0.0 for r in ident)  # the identify finger starts on its label
     # the same participant again gives the same log content (seeded end to end)

@@ -118,12 +118,16 @@ def _replayed(paths: list[Path], protocol: str | None):
     log = read_log(*paths)
     if protocol:
         from studies.protocol import load_protocol
+        from studies.replay import verify_scenes
 
-        h = load_protocol(protocol).hash
+        proto = load_protocol(protocol)
         for s in log.sessions:
-            if s["protocol"]["hash"] != h:
+            if s["protocol"]["hash"] != proto.hash:
                 raise InputError(f"session {s['session']} was written with protocol {s['protocol']['name']!r} "
                                  f"(hash {s['protocol']['hash'][:12]}), not {protocol}")
+        res = replay_logs(log, progress=True)
+        res.problems += verify_scenes(log, proto)
+        return log, res
     return log, replay_logs(log, progress=True)
 
 
