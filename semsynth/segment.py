@@ -75,6 +75,10 @@ class Agreement:
     matched_iou: float  # size-weighted mean over segments of A of their best IoU in B
     n_a: int
     n_b: int
+    # ARI over the pixels both label: do they group alike where both see an object?
+    # (DBSCAN leaves sparse surfaces, e.g. a box top at a grazing angle, as noise, which
+    # lowers ``ari`` without any disagreement about the segments.)
+    ari_both: float = 1.0
 
 
 def _check(points_ground: np.ndarray, occupied: np.ndarray) -> np.ndarray:
@@ -250,12 +254,8 @@ def agreement(labels_a: np.ndarray, labels_b: np.ndarray) -> Agreement:
     n_a, n_b = table.shape[0] - 1, table.shape[1] - 1
     if n == 0:
         return Agreement(ari=1.0, matched_iou=1.0, n_a=0, n_b=0)
-    comb = lambda x: x * (x - 1) / 2.0  # noqa: E731
-    sum_ij = comb(table.astype(np.float64)).sum()
-    sum_a, sum_b = comb(ra.astype(np.float64)).sum(), comb(cb.astype(np.float64)).sum()
-    expected = sum_a * sum_b / comb(n) if n > 1 else 0.0
-    max_index = (sum_a + sum_b) / 2.0
-    ari = 1.0 if max_index == expected else float((sum_ij - expected) / (max_index - expected))
+    ari = _ari(table)
+    ari_both = _ari(table[1:, 1:])
     if n_a == 0:
         miou = 1.0 if n_b == 0 else 0.0
     else:
@@ -265,4 +265,20 @@ def agreement(labels_a: np.ndarray, labels_b: np.ndarray) -> Agreement:
             iou = np.where(union > 0, inter / union, 0.0)
         best = iou.max(axis=1) if n_b else np.zeros(n_a)
         miou = float((best * ra[1:]).sum() / max(1, ra[1:].sum()))
-    return Agreement(ari=ari, matched_iou=miou, n_a=n_a, n_b=n_b)
+    return Agreement(ari=ari, matched_iou=miou, n_a=n_a, n_b=n_b, ari_both=ari_both)
+
+
+def _ari(table: np.ndarray) -> float:
+    """Adjusted Rand index from a contingency table (Hubert & Arabie 1985)."""
+    t = table.astype(np.float64)
+    n = t.sum()
+    if n <= 1:
+        return 1.0
+    comb = lambda x: x * (x - 1) / 2.0  # noqa: E731
+    sum_ij = comb(t).sum()
+    sum_a, sum_b = comb(t.sum(axis=1)).sum(), comb(t.sum(axis=0)).sum()
+    expected = sum_a * sum_b / comb(n)
+    max_index = (sum_a + sum_b) / 2.0
+    if np.isclose(max_index, expected, rtol=1e-12, atol=0.0):  # one cluster each, or all singletons
+        return 1.0
+    return float((sum_ij - expected) / (max_index - expected))

@@ -1,0 +1,196 @@
+"""Segmentation: object recall on semsynth.sim truth, DBSCAN vs fast agreement, edge cases."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from sklearn.metrics import adjusted_rand_score
+
+from semsynth import ground, segment
+from semsynth.camera import Camera, Pose
+from semsynth.errors import InputError
+from semsynth.sim import make_scene, render
+
+CAM = Camera.preset("kinect1")
+POSES = [Pose(0.9, 0.0, 0.0), Pose(1.2, 20.0, 5.0), Pose(1.5, 45.0, 10.0), Pose(1.3, 30.0, -10.0)]
+
+
+@functools.cache
+def staged(kind: str, seed: int, pose: Pose, noise: bool = True):
+    """A sim frame through ground detection: (frame, ground result, ground-frame points)."""
+    fr = render(make_scene(seed, kind=kind), CAM, pose, noise=noise, seed=seed)
+    pts = CAM.backproject(fr.depth)
+    g = ground.detect_ground(pts, CAM)
+    assert g.found
+    return fr, g, g.pose.to_ground(pts)
+
+
+def recall_counts(fr, g, seg) -> tuple[int, int]:
+    """Objects (no walls) with >= 1,000 visible occupied pixels, and those found: one
+    segment overlaps the object's pixels with IoU >= 0.5."""
+    occ = g.occupied()
+    found = total = 0
+    for o in fr.objects:
+        om = (fr.instance == o.index) & occ
+        if o.kind == "wall" or om.sum() < 1000:
+            continue
+        total += 1
+        lab = seg.labels[om]
+        lab = lab[lab >= 0]
+        if lab.size:
+            sm = seg.labels == np.bincount(lab).argmax()
+            found += (sm & om).sum() / (sm | om).sum() >= 0.5
+    return int(found), total
+
+
+SEEDS = range(4)
+
+
+@pytest.mark.parametrize("kind", ["room", "furniture"])
+def test_fast_object_recall_on_sim(kind):
+    found = total = 0
+    for seed in SEEDS:
+        for pose in POSES:
+            fr, g, pg = staged(kind, seed, pose)
+            f, t = recall_counts(fr, g, segment.segment(pg, g.occupied()))
+            found, total = found + f, total + t
+    # measured here: room 45/45, furniture 42/45. The three misses are chairs and stools
+    # seen at 45 deg pitch with their seat above the image: only separate legs show,
+    # which no method joins (DBSCAN neither: the legs are > 5 cm apart).
+    assert total >= 40
+    assert found / total >= (0.9 if kind == "furniture" else 0.95)
+
+
+def test_fast_object_recall_over_both_kinds_is_at_least_095():
+    found = total = 0
+    for kind in ("room", "furniture"):
+        for seed in SEEDS:
+            for pose in POSES:
+                fr, g, pg = staged(kind, seed, pose)
+                f, t = recall_counts(fr, g, segment.segment(pg, g.occupied()))
+                found, total = found + f, total + t
+    assert found / total >= 0.95
+
+
+@pytest.mark.parametrize("seed,pose", [(0, POSES[1]), (1, POSES[0]), (2, POSES[3])])
+def test_dbscan_and_fast_agree_on_sim_rooms(seed, pose):
+    fr, g, pg = staged("room", seed, pose, False)
+    fast = segment.segment(pg, g.occupied(), method="fast")
+    db = segment.segment(pg, g.occupied(), method="dbscan")
+    assert fast.method == "fast" and db.method == "dbscan"
+    agree = segment.agreement(db.labels, fast.labels)
+    # where both label a pixel they group it alike, and every DBSCAN segment has its
+    # match in the fast segmentation. Plain ARI is lower on some frames: DBSCAN leaves a
+    # box top seen at a grazing angle as noise (sparse points), the fast method keeps it.
+    assert agree.ari_both >= 0.95 and agree.matched_iou >= 0.8
+    f_found, total = recall_counts(fr, g, fast)
+    d_found, _ = recall_counts(fr, g, db)
+    assert total > 0 and f_found == total and d_found == total
+
+
+def test_dbscan_parameters_are_the_authors():
+    p = segment.SegmentParams()
+    assert (p.eps_m, p.min_samples, p.voxel_m) == (0.05, 60, 0.01)
+
+
+def _boxes_cloud(gap_m: float, h: int = 120, w: int = 160):
+    """Two fronto-parallel walls of points side by side, the right one gap_m farther."""
+    pts = np.full((h, w, 3), np.nan, dtype=np.float32)
+    u = (np.arange(w) - w / 2) / 150.0
+    v = (h / 2 - np.arange(h)) / 150.0
+    z = np.where(np.arange(w) < w // 2, 2.0, 2.0 + gap_m)[None, :].repeat(h, 0)
+    pts[..., 0] = u[None, :] * z
+    pts[..., 1] = 1.0 + v[:, None] * z
+    pts[..., 2] = z
+    return pts
+
+
+def test_fast_splits_at_depth_gaps_and_joins_across_dropouts():
+    occ = np.ones((120, 160), dtype=bool)
+    far = segment.segment(_boxes_cloud(0.30), occ, params=segment.SegmentParams(focal_px=150.0))
+    assert far.n_segments == 2
+    left, right = far.labels[:, :76], far.labels[:, 84:]
+    assert len(np.unique(left)) == 1 and len(np.unique(right)) == 1 and left[0, 0] != right[0, 0]
+    near = segment.segment(_boxes_cloud(0.01), occ, params=segment.SegmentParams(focal_px=150.0))
+    assert near.n_segments == 1
+    # a 3-pixel-wide column of dropouts inside one surface does not cut it
+    pts = _boxes_cloud(0.01)
+    pts[:, 20:23] = np.nan
+    occ2 = np.isfinite(pts[..., 1])
+    assert segment.segment(pts, occ2, params=segment.SegmentParams(focal_px=150.0)).n_segments == 1
+
+
+def test_small_segments_are_dropped_and_labels_sorted_by_size():
+    pts = _boxes_cloud(0.30)
+    occ = np.ones((120, 160), dtype=bool)
+    occ[:, 80:] = False
+    occ[:12, 100:112] = True  # a 144-pixel patch on the far wall
+    seg = segment.segment(pts, occ, params=segment.SegmentParams(focal_px=150.0))
+    assert seg.n_segments == 1 and (seg.labels[:12, 100:112] == -1).all()
+    seg2 = segment.segment(pts, occ, params=segment.SegmentParams(focal_px=150.0, min_pixels=100))
+    assert seg2.n_segments == 2
+    sizes = [(seg2.labels == k).sum() for k in range(2)]
+    assert sizes[0] > sizes[1]
+    assert (seg2.labels[~occ] == -1).all()
+
+
+def test_agreement_values():
+    a = np.array([[0, 0, 1, 1], [-1, -1, 2, 2]])
+    same = segment.agreement(a, a)
+    assert same.ari == pytest.approx(1.0) and same.matched_iou == pytest.approx(1.0)
+    assert same.ari_both == pytest.approx(1.0)
+    # b leaves half of segments 1 and 2 unlabelled: plain ARI drops (it groups the two
+    # halves as "unlabelled"), ARI over the pixels both label does not
+    part = np.array([[0, 0, -1, 1], [-1, -1, -1, 2]])
+    p = segment.agreement(a, part)
+    assert p.ari < 0.9 and p.ari_both == pytest.approx(1.0)
+    renamed = np.where(a >= 0, 2 - a, -1)
+    assert segment.agreement(a, renamed).ari == pytest.approx(1.0)
+    merged = np.where(a >= 0, 0, -1)
+    m = segment.agreement(a, merged)
+    assert m.ari < 0.5 and m.matched_iou < 1.0
+    # the same number sklearn gives on the labelled-by-either pixels
+    sel = (a >= 0) | (merged >= 0)
+    assert m.ari == pytest.approx(adjusted_rand_score(a[sel], merged[sel]))
+    none = np.full_like(a, -1)
+    assert segment.agreement(none, none).ari == 1.0
+    assert segment.agreement(a, none).matched_iou == 0.0
+    with pytest.raises(InputError):
+        segment.agreement(a, a[:1])
+
+
+def test_bad_arguments_raise_input_error():
+    pts = _boxes_cloud(0.3)
+    with pytest.raises(InputError):
+        segment.segment(pts, np.ones((120, 160), bool), method="kmeans")
+    with pytest.raises(InputError):
+        segment.segment(pts, np.ones((10, 10), bool))
+    with pytest.raises(InputError):
+        segment.segment(pts[..., :2], np.ones((120, 160), bool))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    h=st.integers(1, 40),
+    w=st.integers(1, 50),
+    scale=st.floats(0.001, 10.0),
+    nan_frac=st.floats(0.0, 1.0),
+    method=st.sampled_from(["fast", "dbscan"]),
+)
+def test_random_input_never_crashes(seed, h, w, scale, nan_frac, method):
+    rng = np.random.default_rng(seed)
+    pts = (scale * rng.standard_normal((h, w, 3))).astype(np.float32)
+    pts[rng.random((h, w)) < nan_frac] = np.nan
+    occ = rng.random((h, w)) < 0.7
+    params = segment.SegmentParams(min_pixels=int(rng.integers(1, 50)), min_samples=int(rng.integers(1, 10)))
+    seg = segment.segment(pts, occ, method=method, params=params)
+    assert seg.labels.shape == (h, w) and seg.labels.dtype == np.int32
+    assert seg.labels.min() >= -1 and seg.labels.max() < max(seg.n_segments, 0) + (seg.n_segments == 0)
+    valid = occ & np.isfinite(pts[..., 1])
+    assert (seg.labels[~valid] == -1).all()
+    assert set(np.unique(seg.labels[seg.labels >= 0])) == set(range(seg.n_segments))
