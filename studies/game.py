@@ -293,7 +293,15 @@ class StudyGame:
         if self.state == "trial" and self.show_experimenter:
             self._draw_frame(pygame)
         else:
-            pygame.draw.rect(scr, (40, 40, 48), dev_rect)
+            # the participant sees the device's shape (where pins are), never the pins' levels
+            if getattr(self, "_shape_surf", None) is None:
+                surf = pygame.Surface(self.window, pygame.SRCALPHA)
+                p = self.spec.pitch_mm
+                for r, c in np.argwhere(self.spec.active_mask()):
+                    x0, y0 = self.mm_to_px((c * p, r * p))
+                    surf.fill((44, 44, 54), (x0, y0, int(np.ceil(p * self.scale)), int(np.ceil(p * self.scale))))
+                self._shape_surf = surf
+            scr.blit(self._shape_surf, (0, 0))
             pygame.draw.rect(scr, DIM, dev_rect, 1)
         if self.state == "trial":
             px = self.pointer_px
@@ -335,14 +343,15 @@ class StudyGame:
         x0 = self.window[0] - PANEL_W
         pv = self.percept
         cell = 40
+        scr.blit(self.font.render("Under your finger:", True, DIM), (x0 + 20, 4))
         if pv is not None:
             k = pv.levels.shape[0]
             for (i, j), v in np.ndenumerate(pv.levels):
                 col = _level_colour(int(v), self.spec.n_levels) if self.contact else (35, 35, 40)
                 if self.contact and pv.moving[i, j]:
                     col = WARN
-                pygame.draw.rect(scr, col, (x0 + 20 + j * cell, 20 + i * cell, cell - 3, cell - 3))
-            y = 40 + k * cell
+                pygame.draw.rect(scr, col, (x0 + 20 + j * cell, 28 + i * cell, cell - 3, cell - 3))
+            y = 48 + k * cell
         else:
             y = 40
         lines = [f"Trial {tr.index + 1} / {len(self.plan)}  t = {self.t:4.1f} / {tr.time_limit_s:.0f} s"]
