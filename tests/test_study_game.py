@@ -166,3 +166,18 @@ def test_crashed_session_resumes_from_the_last_completed_trial(tmp_path):
 
     with pytest.raises(InputError, match="another protocol"):
         StudyGame(other, "P02", out, realtime=False, script=Player()).run()
+
+
+def test_realtime_session_quits_on_escape_and_resumes_later(tmp_path):
+    proto = protocol(tmp_path)
+
+    def press(frame, game):
+        if game.state == "instructions":
+            pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_SPACE, mod=0, unicode=" "))
+        elif frame > 5:
+            pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE, mod=0, unicode=""))
+
+    res = StudyGame(proto, "P03", tmp_path / "out", realtime=True, script=press).run()
+    assert res.quit_early and res.completed == 0
+    log = read_log(res.log_path)
+    assert log.trials == [] and len(log.incomplete) == 1  # the trial in progress is not kept
