@@ -145,6 +145,8 @@ class TactileEnv(gym.Env):
         self.render_mode = render_mode
         self.label_names: tuple[str, ...] = tuple(self.label_set.labels)
         self.dt = self.dyn.dt
+        # one rendered frame per env step: real time in human mode
+        self.metadata = {**type(self).metadata, "render_fps": int(round(self.dyn.physics_hz))}
         self.n_steps_budget = max(1, int(round(time_budget_s / self.dt)))
 
         spec = self.spec_device
@@ -341,6 +343,8 @@ class TactileEnv(gym.Env):
     # ------------------------------------------------------------------ internals
     def _decode(self, action) -> tuple[float, float, int | None]:
         if self.config.discrete:
+            if isinstance(action, float | np.floating) and not math.isfinite(action):
+                raise ValueError(f"action contains NaN or inf: {action!r}")
             a = int(action)
             if not 0 <= a < 5 + self.n_answers:
                 raise ValueError(f"action {action!r} outside Discrete({5 + self.n_answers})")

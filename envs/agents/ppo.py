@@ -12,12 +12,14 @@ Policy input (a flat float32 vector, MlpPolicy): touch / 255 (k*k), position (2)
 time (1), the locate target one-hot (n labels), and the agent's own memory of where it has
 been: the fraction of active pins felt in each cell of a ``GRID`` coarse grid over the device.
 
-Action: a direction (Box(2), normalised; the finger moves at the scripted agents' search speed,
-80 mm/s) held for ``ACTION_REPEAT`` env steps (0.2 s): a heading, not a jitter at 25 Hz, which
-also shortens the horizon the policy must plan over five-fold.
+Action: which cell of the ``GRID`` coarse grid to visit next (``Discrete(rows * cols)``); the
+finger goes to the cell's centre at the scripted agents' search speed (80 mm/s), handling any
+label met on the way. So the policy learns the search *strategy* (which part of the display to
+cover next, given what it has covered and where it is), the part that differs between a random
+walk and a good explorer, over a horizon of tens of decisions instead of 750 velocity steps.
 
-Training (:mod:`envs.train_ppo`) runs :class:`PPOSearchEnv`: one policy step = ``ACTION_REPEAT``
-env steps, or, when a candidate is met, the whole inspection (its reward summed). Its reward is the
+Training (:mod:`envs.train_ppo`) runs :class:`PPOSearchEnv`: one policy step = the env steps to
+reach the chosen cell, inspections on the way included (their rewards summed). Its reward is the
 locate reward plus a training-only coverage bonus (``coverage_bonus`` x the fraction of active
 pins newly felt) that tells the policy early on that new ground is worth visiting; evaluation
 uses the plain locate success.
@@ -36,7 +38,6 @@ from semsynth.errors import InputError
 from .base import ScriptedAgent
 
 GRID = (6, 8)  # chosen here: cells of about 10 x 10 pins on basisr, ~3 finger widths
-ACTION_REPEAT = 5  # chosen here: env steps per policy decision (0.2 s at 25 Hz)
 NEED_POLICY = object()  # yielded by the behaviour when the policy must choose the velocity
 DEFAULT_POLICY = Path(__file__).resolve().parent.parent / "policies" / "ppo_locate_zatout2021.zip"
 
@@ -60,28 +61,24 @@ class LearnedSearchAgent(ScriptedAgent):
 
     def reset(self, obs, info):
         super().reset(obs, info)
-        self._held = 0  # env steps left on the current policy heading
-        self._heading = (0.0, 0.0)
+        self._waypoint = self.prev
 
-    def heading(self, a) -> tuple[float, float]:
-        """Policy action -> finger velocity command: the direction of ``a`` at search speed."""
-        ax, ay = float(np.clip(a[0], -1, 1)), float(np.clip(a[1], -1, 1))
-        n = (ax * ax + ay * ay) ** 0.5
-        if n < 1e-6:
-            return 0.0, 0.0
-        return ax / n * self.search_speed, ay / n * self.search_speed
-
-    def hold(self, a) -> None:
-        self._heading = self.heading(a)
-        self._held = ACTION_REPEAT
+    def choose(self, cell: int) -> None:
+        """Set the next waypoint: the centre of coarse cell ``cell`` (row-major), clipped to the device."""
+        gr, gc = GRID
+        cell = int(np.clip(cell, 0, gr * gc - 1))
+        r, c = divmod(cell, gc)
+        self._waypoint = ((c + 0.5) * self.W / gc, (r + 0.5) * self.D / gr)
 
     def _main(self):
         while True:
-            cand = self._new_candidate()
-            if cand is not None:
-                yield from self._handle(cand)
-                continue
-            yield NEED_POLICY
+            yield NEED_POLICY  # the policy picks the next cell (choose)
+            moved = False
+            for cmd in self._goto(*self._waypoint, self.search_speed, brake=False):
+                moved = True
+                yield cmd
+            if not moved:
+                yield (0.0, 0.0)  # a choice of the current cell still costs a step of time
 
     def coverage(self) -> float:
         return float(((self.map.w > 0) & self.active).sum()) / self._n_active
@@ -119,12 +116,10 @@ class PPOAgent(LearnedSearchAgent):
 
     def next_command(self, obs, info):
         cmd = super().next_command(obs, info)
-        if cmd is NEED_POLICY:
-            if self._held <= 0:
-                a, _ = self.model.predict(self.policy_obs(), deterministic=True)
-                self.hold(a)
-            self._held -= 1
-            return self._heading
+        while cmd is NEED_POLICY:
+            a, _ = self.model.predict(self.policy_obs(), deterministic=True)
+            self.choose(int(a))
+            cmd = super().next_command(obs, info)
         return cmd
 
 
@@ -139,7 +134,7 @@ class PPOSearchEnv(gym.Env):
         self.agent = LearnedSearchAgent(self.inner)
         self.coverage_bonus = float(coverage_bonus)
         self.observation_space = spaces.Box(-1.0, 1.0, (self.agent.obs_dim,), np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = spaces.Discrete(GRID[0] * GRID[1])
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -150,37 +145,29 @@ class PPOSearchEnv(gym.Env):
         self.agent.reset(obs, info)
         self._obs, self._info = obs, info
         self._cov = self.agent.coverage()
-        cmd = self.agent.next_command(obs, info)
-        self._pending = cmd  # normally NEED_POLICY; else a command to play before asking
+        first = self.agent.next_command(obs, info)
+        assert first is NEED_POLICY
         return self.agent.policy_obs(), {}
 
     def step(self, action):
-        a = np.clip(np.asarray(action, np.float64), -1, 1)
-        if not np.isfinite(a).all():
-            raise ValueError("action contains NaN or inf")
-        total = 0.0
-        cmd = self._pending
         agent = self.agent
-        agent.hold(a)
+        agent.choose(int(action))
+        total = 0.0
+        obs, info = self._obs, self._info
         while True:
+            cmd = agent.next_command(obs, info)
             if cmd is NEED_POLICY:
-                if agent._held <= 0:
-                    break
-                agent._held -= 1
-                cmd = agent._heading
-            obs, r, te, tr, info = self.inner.step(self.agent.encode(cmd))
+                break
+            obs, r, te, tr, info = self.inner.step(agent.encode(cmd))
             total += r
             if te or tr:
-                self._pending = None
-                cov = self.agent.coverage()
-                total += self.coverage_bonus * (cov - self._cov)
+                total += self.coverage_bonus * (agent.coverage() - self._cov)
                 return self._final_obs(obs), float(total), bool(te), bool(tr), dict(info)
-            cmd = self.agent.next_command(obs, info)
-        self._pending = cmd
-        cov = self.agent.coverage()
+        self._obs, self._info = obs, info
+        cov = agent.coverage()
         total += self.coverage_bonus * (cov - self._cov)
         self._cov = cov
-        return self.agent.policy_obs(), float(total), False, False, {}
+        return agent.policy_obs(), float(total), False, False, {}
 
     def _final_obs(self, obs):
         self.agent.obs = obs
