@@ -222,11 +222,11 @@ class ScriptedAgent:
         """A felt label-level pin near the finger that no inspection has covered."""
         x, y = self.prev
         cr, cc = self.pin(x, y)
-        lv = self.map.level()
         r0, r1 = max(0, cr - self.r - 1), min(self.rows, cr + self.r + 2)
         c0, c1 = max(0, cc - self.r - 1), min(self.cols, cc + self.r + 2)
-        sub = lv[r0:r1, c0:c1]
-        hits = np.argwhere(np.nan_to_num(sub, nan=-1.0) >= self.label_thr)
+        w = self.map.w[r0:r1, c0:c1]
+        sub = np.where(w > 0, self.map.sum[r0:r1, c0:c1] / np.maximum(w, 1e-12), -1.0)
+        hits = np.argwhere(sub >= self.label_thr)
         for hr, hc in hits:
             p = (int(hr + r0), int(hc + c0))
             if all(max(abs(p[0] - h[0]), abs(p[1] - h[1])) > self.ident.half + 1 for h in self.handled):
