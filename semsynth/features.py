@@ -46,6 +46,14 @@ class FeatureThresholds:
     # a wall would cost time for nothing. n_points stays the true count. The height
     # percentile is taken over the same subset (its rank error is ~1/sqrt(20000)).
     max_points: int = 20000
+    # Features are measured on every step-th row and column (a quarter of the pixels at
+    # 2): the 90th percentile, the centroid and the footprint do not need all 10^5 points
+    # of a wall, and the stage must fit 3 ms. Hull vertices move by at most one pixel
+    # spacing (4 mm at 2.5 m), min_y by as much. Segments with fewer than min_sampled
+    # points on that grid are measured on all their pixels. n_points is always the
+    # full-resolution count.
+    step: int = 2
+    min_sampled: int = 64
 
     def __post_init__(self) -> None:
         for name in ("height_m", "area_m2"):
@@ -130,26 +138,32 @@ def compute_features(
     if (points_ground.ndim != 3 or points_ground.shape[2] != 3
             or points_ground.shape[:2] != labels.shape):
         raise InputError(f"points {points_ground.shape} do not match labels {labels.shape}")
-    pts_all = points_ground.reshape(-1, 3)
-    flat = labels.ravel()
-    sel = np.flatnonzero(flat >= 0)
-    if sel.size == 0:
+    full = labels.ravel()
+    if full.size == 0 or full.max() < 0:
         return []
-    lab = flat[sel]
-    # group by label: numpy's stable sort is a radix sort for 16-bit keys (1.6 ms for
-    # 2e5 labels here, against 10 ms for int32)
-    key = lab.astype(np.int16) if lab.max() < 32767 else lab
-    order = np.argsort(key, kind="stable")
-    idx = sel[order]
-    lab = lab[order]
-    pts = np.take(pts_all, idx, axis=0).astype(np.float32, copy=False)  # take: 7x faster than [idx]
-    good = np.isfinite(pts[:, 1])
-    if not good.all():  # labelled pixels without a reading (segment() never makes them)
-        pts, lab = pts[good], lab[good]
-        if lab.size == 0:
-            return []
+    if full.min() < -1:
+        raise InputError("segment labels must be -1 (none) or 0, 1, 2, ...")
+    n_labels = int(full.max()) + 1
+    n_true = np.bincount(full + 1, minlength=n_labels + 1)[1:]
+    no_reading = full[~np.isfinite(points_ground[..., 1]).ravel()]
+    if no_reading.size and no_reading.max() >= 0:  # labelled pixels without a reading
+        n_true = n_true - np.bincount(no_reading + 1, minlength=n_labels + 1)[1:]
+    s = max(1, int(t.step))
+    pts, counts = _grouped(points_ground[::s, ::s], labels[::s, ::s], n_true.size)
+    # a segment too thin to survive the decimation is measured on all its pixels
+    small = np.flatnonzero((n_true > 0) & (counts < t.min_sampled))
+    if s > 1 and small.size:
+        keep = ~np.isin(np.repeat(np.arange(counts.size), counts), small)
+        extra = np.isin(labels, small) & np.isfinite(points_ground[..., 1])
+        xl = labels[extra]
+        order = np.argsort(xl, kind="stable")
+        lab = np.concatenate([np.repeat(np.arange(counts.size), counts)[keep], xl[order]])
+        allp = np.concatenate([pts[keep], points_ground[extra][order]])
+        order = np.argsort(lab, kind="stable")
+        pts, counts = allp[order], np.bincount(lab, minlength=counts.size)
+    if pts.shape[0] == 0:
+        return []
     x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
-    counts = np.bincount(lab)
     present = np.flatnonzero(counts)
     starts = (np.cumsum(counts) - counts)[present]
     cent = np.stack([np.add.reduceat(c, starts, dtype=np.float64) for c in (x, y, z)], axis=1)
@@ -163,12 +177,31 @@ def compute_features(
         height = _percentile(y[a:b:step], t.height_percentile)
         hull, area = footprint(x[a:b], z[a:b])
         out.append(SegmentFeatures(
-            id=int(k), n_points=n, height_m=height, min_y_m=float(min_y[j]), area_m2=area,
+            id=int(k), n_points=int(n_true[k]), height_m=height, min_y_m=float(min_y[j]), area_m2=area,
             footprint_m=hull, centroid_m=cent[j],
             height_class=size_class(height, t.height_m), area_class=size_class(area, t.area_m2),
             points=pts[a:b:step].copy(),
         ))
     return out
+
+
+def _grouped(points: np.ndarray, labels: np.ndarray, n_labels: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points with a reading and a label, grouped by label, and the count per label."""
+    flat = labels.ravel()
+    pts_all = points.reshape(-1, 3)
+    counts = np.bincount(flat + 1, minlength=n_labels + 1)  # counts[0]: unlabelled
+    # numpy's stable sort is a radix sort for 16-bit keys (~1 ms for a 640 x 480 frame
+    # here, against ~10 ms for int32); unlabelled (-1) sort first
+    key = flat.astype(np.int16) if n_labels <= 32767 else flat
+    idx = np.argsort(key, kind="stable")[counts[0]:]
+    pts = np.take(pts_all, idx, axis=0).astype(np.float32, copy=False)  # 7x faster than [idx]
+    counts = counts[1:]
+    good = np.isfinite(pts[:, 1])
+    if not good.all():  # labelled pixels without a reading (segment() never makes them)
+        lab = np.repeat(np.arange(counts.size), counts)[good]
+        pts = pts[good]
+        counts = np.bincount(lab, minlength=counts.size)
+    return pts, counts
 
 
 def _percentile(v: np.ndarray, pct: float) -> float:

@@ -46,7 +46,7 @@ def test_values_on_a_box():
     rng = np.random.default_rng(0)
     box = box_cloud(rng)
     pts, seg = as_frame(box)
-    (f,) = features.compute_features(pts, seg)
+    (f,) = features.compute_features(pts, seg, FeatureThresholds(step=1))
     assert f.id == 0 and f.n_points == len(box)
     assert f.height_m == pytest.approx(np.percentile(box[:, 1], 90), abs=1e-6)
     assert f.min_y_m == pytest.approx(0.0, abs=1e-6)
@@ -71,7 +71,7 @@ def test_several_segments_classes_and_subsampling():
     dresser = box_cloud(rng, x=(1.0, 1.5), y=(0.0, 1.2), z=(2.0, 2.45))  # tall, 0.23 m^2
     sofa = box_cloud(rng, x=(-1.0, 0.0), y=(0.0, 0.8), z=(1.0, 1.9))  # 0.9 m^2
     pts, seg = as_frame(bed, dresser, sofa)
-    t = FeatureThresholds(max_points=5000)
+    t = FeatureThresholds(max_points=5000, step=1)
     fs = features.compute_features(pts, seg, t)
     assert [f.id for f in fs] == [0, 1, 2]
     bed_f, dresser_f, sofa_f = fs
@@ -79,6 +79,26 @@ def test_several_segments_classes_and_subsampling():
     assert (bed_f.height_class, dresser_f.height_class, sofa_f.height_class) == (1, 2, 1)
     assert bed_f.n_points == len(bed) and len(bed_f.points) <= 5000
     assert bed_f.area_m2 == pytest.approx(3.2, abs=0.05)
+
+
+def test_decimated_measurement_matches_full_resolution():
+    fr, g, pg = staged("furniture", 1, POSES[1])
+    seg = segment.segment(pg, g.occupied())
+    full = features.compute_features(pg, seg, FeatureThresholds(step=1))
+    fast = features.compute_features(pg, seg)  # default: every 2nd row and column
+    assert [f.id for f in full] == [f.id for f in fast] and len(full) >= 3
+    for a, b in zip(full, fast, strict=True):
+        assert a.n_points == b.n_points == (seg.labels == a.id).sum()
+        assert abs(a.height_m - b.height_m) < 0.01
+        assert np.abs(a.centroid_m - b.centroid_m).max() < 0.01
+        assert abs(a.area_m2 - b.area_m2) <= 0.03 * a.area_m2 + 0.002
+        assert (a.height_class, a.area_class) == (b.height_class, b.area_class) or abs(a.area_m2 - 0.4) < 0.02
+    # a segment too thin for the grid (one pixel wide) is measured on all its pixels
+    labels = np.full(seg.labels.shape, -1, np.int32)
+    rows = np.nonzero(np.isfinite(pg[:, 101, 1]))[0]
+    labels[rows, 101] = 0
+    (thin,) = features.compute_features(pg, Segmentation(labels, "thin", 1))
+    assert thin.n_points == rows.size and len(thin.points) == rows.size
 
 
 def test_size_class_boundaries_and_threshold_checks():
