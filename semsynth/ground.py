@@ -168,6 +168,7 @@ def _check_points(points_cam: np.ndarray, camera: Camera) -> np.ndarray:
 
 
 def _in_range(z: np.ndarray, p: _CommonParams) -> np.ndarray:
+    """Readings inside the pass-through range (NaN is outside)."""
     with np.errstate(invalid="ignore"):
         return (z >= p.z_min_m) & (z <= p.z_max_m)
 
@@ -339,19 +340,28 @@ def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.
     return out
 
 
-def _decide(points: np.ndarray, in_range: np.ndarray, plane: np.ndarray, p: _CommonParams):
-    """Full-resolution height above the plane, ground mask and hole mask."""
+def _decide(points: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams):
+    """Full-resolution height above the plane, ground mask and hole mask.
+
+    The axial noise sigma(z) = c z^2 moves a point along its ray; its height changes by
+    sigma(z) |n . r| with r = p / z, and |n . r| = (d - height) / z ~ d / z near the
+    plane. So the height noise of a floor pixel is c z d (small at grazing angles) and
+    the band is |h| < tol + s z with s = noise_k c d. (cv2.transform + cv2.inRange do the
+    same in 3-4 ms here, these numpy passes in ~1.3 ms.)
+    """
     n = plane[:3].astype(np.float32)
+    s = np.float32(p.noise_k * p.sigma_coeff * abs(float(plane[3])))
     height = (points.reshape(-1, 3) @ n).reshape(points.shape[:2])
     height += np.float32(plane[3])
-    # The axial noise sigma(z) = c z^2 moves a point along its ray; its height changes by
-    # sigma(z) |n . r| with r = p / z, and |n . r| = (d - height) / z ~ d / z near the
-    # plane. So the height noise of a floor pixel is c z d: small at grazing angles.
-    z = points[..., 2]
-    slack = np.float32(p.noise_k * p.sigma_coeff * abs(plane[3])) * z
+    band = points[..., 2] * s  # NaN where no reading: every comparison below is False
     with np.errstate(invalid="ignore"):
-        ground = in_range & (np.abs(height) < np.float32(p.tol_m) + slack)
-        hole = in_range & (height < -(np.float32(p.hole_m) + slack))
+        hole = (height + band) < np.float32(-p.hole_m)
+        band += np.float32(p.tol_m)
+        ground = np.abs(height) < band
+    if in_range is None:
+        in_range = _in_range(points[..., 2], p)
+    ground &= in_range
+    hole &= in_range
     return height, ground, hole
 
 
