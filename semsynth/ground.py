@@ -90,6 +90,10 @@ class _CommonParams:
     # the floor (the floor has the pit below it); 0.25 keeps both cases right.
     below_m: float = 0.15
     below_weight: float = 0.25
+    # A floor level must hold peak_ratio times the points of the levels peak_offset_m
+    # above and below it (a wall seen at a known tilt spreads evenly over all levels).
+    peak_offset_m: float = 0.10
+    peak_ratio: float = 2.0
     # The floor normal must be within this angle of the camera's up axis (-y): pitch
     # 45 deg plus roll 10 deg is about 46 deg, so 60 deg keeps walls (90 deg) out.
     max_tilt_deg: float = 60.0
@@ -266,6 +270,11 @@ def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: flo
     best = int(np.argmax(score))
     if support[best] < max(3, 0.01 * t.size):
         return None
+    # a floor is a peak: a wall crossed by every level (known tilt, no floor) is not
+    off = int(round(p.peak_offset_m / 0.01))
+    side = [support[i] for i in (best - off, best + off) if 0 <= i < support.size]
+    if side and support[best] < p.peak_ratio * max(side):
+        return None
     return float(levels[best])
 
 
@@ -388,8 +397,10 @@ def detect_ground(
 ) -> GroundResult:
     """Find the floor in an organised camera-frame cloud (NaN = no reading).
 
-    "No ground" is an outcome, not an error: ``found`` is False, the masks are empty
-    and ``warnings`` says why.
+    ``pose``: a known pose is used as it is (``estimated`` False); one whose height is
+    NaN (an IMU gives pitch and roll only) gets its height estimated (``estimated``
+    True). "No ground" is an outcome, not an error: ``found`` is False, the masks are
+    empty and ``warnings`` says why.
     """
     if method not in ("dcgd", "ransac"):
         raise InputError(f"unknown ground method {method!r} (known: dcgd, ransac)")
@@ -409,6 +420,26 @@ def detect_ground(
             height_m=None,
         )
 
+    if pose is not None and not math.isfinite(pose.height_m):
+        # pitch and roll known (an IMU), height not: the floor is the best parallel
+        # level at a plausible height (see _best_level), on the decimated grid
+        s = max(1, int(params.step))
+        known = Pose(1.0, pose.pitch_deg, pose.roll_deg).floor_plane_cam()
+        sub = pts[::s, ::s][in_range[::s, ::s]]
+        if len(sub) > params.ransac_max_points:
+            sub = sub[np.random.default_rng(params.seed).choice(len(sub), params.ransac_max_points, replace=False)]
+        level = _best_level(sub.astype(np.float64), known[:3], params, params.ransac_threshold_m)
+        if level is None:
+            warnings.append("no ground found: no floor level at the given pitch and roll")
+            return GroundResult(empty, empty.copy(), None, None, True, False, method, warnings, in_range, None)
+        pose = Pose(level, pose.pitch_deg, pose.roll_deg)
+        plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
+        height, ground, hole = _decide(pts, in_range, plane, params)
+        found = int(ground.sum()) >= params.min_ground_pixels
+        if not found:
+            warnings.append("no ground found: too few pixels on the floor level at the given pitch and roll")
+            ground, hole = empty, empty.copy()
+        return GroundResult(ground, hole, plane, pose, True, found, method, warnings, in_range, height)
     if pose is not None:
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
         height, ground, hole = _decide(pts, in_range, plane, params)

@@ -73,6 +73,19 @@ def test_known_pose_is_used_as_given():
     assert not bad.found and not bad.mask.any() and bad.warnings
 
 
+@pytest.mark.parametrize("pose", POSES[1:], ids=lambda p: f"p{p.pitch_deg:g}")
+def test_known_pitch_and_roll_unknown_height(pose):
+    fr = frame("room", 0, pose, True)
+    imu = Pose(float("nan"), pose.pitch_deg, pose.roll_deg)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM, pose=imu)
+    assert res.found and res.estimated
+    assert (res.pose.pitch_deg, res.pose.roll_deg) == (pose.pitch_deg, pose.roll_deg)
+    assert abs(res.pose.height_m - pose.height_m) < 0.02
+    assert ground_iou(fr, res) >= 0.9
+    wall = frame("no_ground", 0, pose, True)
+    assert not ground.detect_ground(CAM.backproject(wall.depth), CAM, pose=imu).found
+
+
 @pytest.mark.parametrize("pose", [POSES[0], POSES[2]], ids=["level", "pitched"])
 def test_no_ground_scene_reports_not_found(pose):
     fr = frame("no_ground", 0, pose, True)
