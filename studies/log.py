@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import base64
 import datetime as _dt
+import gc
 import json
 import os
 import platform
@@ -237,6 +238,20 @@ def read_log(*paths: str | Path) -> SessionLog:
     A trial that was started again after a crash (same session and trial index) replaces the
     incomplete first attempt.
     """
+    # The cyclic garbage collector would rescan every parsed record again and again while a big
+    # log is read (measured here, benchmarks/replay.py: 10,000 trials read in 27 s with it, 20 s
+    # without, on the same loaded machine); nothing
+    # read here forms cycles, so it is paused for the read.
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _read_log(paths)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+
+
+def _read_log(paths) -> SessionLog:
     out = SessionLog(paths=[str(p) for p in paths])
     for p in paths:
         p = str(p)
