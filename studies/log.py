@@ -240,8 +240,7 @@ def read_log(*paths: str | Path) -> SessionLog:
     """
     # The cyclic garbage collector would rescan every parsed record again and again while a big
     # log is read (measured here, benchmarks/replay.py: 10,000 trials read in 27 s with it, 20 s
-    # without, on the same loaded machine); nothing
-    # read here forms cycles, so it is paused for the read.
+    # without, on the same loaded machine); nothing read here forms cycles, so it is paused.
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
