@@ -136,3 +136,36 @@ def _figures(rows, conf, out: Path, log: SessionLog | None, n_trails: int) -> li
 
 def _safe(s: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in s)
+
+
+def write_compare_figure(results: list[dict[str, Any]], path: str | Path) -> Path:
+    """Accuracy of the two label sets per task (with bootstrap CIs) and the paired time difference."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(9, 3.5))
+    n = len(results)
+    x = np.arange(n)
+    for off, side in ((-0.18, "a"), (0.18, "b")):
+        m = [r[f"accuracy_{side}"]["mean"] for r in results]
+        lo = [r[f"accuracy_{side}"]["mean"] - r[f"accuracy_{side}"]["ci"][0] for r in results]
+        hi = [r[f"accuracy_{side}"]["ci"][1] - r[f"accuracy_{side}"]["mean"] for r in results]
+        ax.bar(x + off, m, 0.34, yerr=[lo, hi], capsize=3, label=results[0][side])
+    ax.set_xticks(x, [r["task"] for r in results])
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("accuracy")
+    ax.legend(fontsize=8)
+    td = [r["time_diff_s"] for r in results]
+    ax2.errorbar(x, [t["mean"] for t in td], yerr=[[t["mean"] - t["ci"][0] for t in td],
+                                                    [t["ci"][1] - t["mean"] for t in td]], fmt="o", capsize=4)
+    ax2.axhline(0, color="gray", lw=0.8)
+    ax2.set_xticks(x, [r["task"] for r in results])
+    ax2.set_ylabel(f"time {results[0]['a']} - {results[0]['b']} (s)")
+    fig.suptitle(f"{results[0]['a']} vs {results[0]['b']}: {results[0]['n_participants']} participants, "
+                 f"{int(results[0]['confidence'] * 100)}% bootstrap CIs", fontsize=9)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return write_bytes(Path(path), buf.getvalue())

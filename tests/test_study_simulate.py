@@ -95,8 +95,10 @@ def test_cli_simulate_replay_compare(proto, tmp_path, capsys):
     assert (rep / "confusion_zatout2021_identify.png").stat().st_size > 1000
     assert any(f.startswith("trail_") for f in out["files"])
     assert main(["study", "compare", str(sim), "--a", "zatout2021", "--b", "initials", "--boot", "200",
-                 "--json"]) == 0
+                 "--out", str(tmp_path / "cmp"), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
+    assert json.loads((tmp_path / "cmp" / "compare.json").read_text()) == res
+    assert (tmp_path / "cmp" / "compare.png").stat().st_size > 1000
     assert res[0]["n_pairs"] == 8 and res[0]["task"] == "all"
     lo, hi = res[0]["accuracy_diff"]["ci"]
     assert lo <= res[0]["accuracy_diff"]["mean"] <= hi

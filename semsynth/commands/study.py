@@ -48,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--task", choices=("identify", "locate"), help="restrict to one task")
     c.add_argument("--boot", type=int, default=2000, help="bootstrap resamples (default 2000)")
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--out", help="also write compare.json here")
+    c.add_argument("--out", help="also write compare.json and compare.png here")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=run_compare)
 
@@ -174,7 +174,10 @@ def run_compare(args) -> int:
     tasks = [args.task] if args.task else [None] + sorted({r["task"] for r in res.rows})
     results = [compare_label_sets(res.rows, a, b, task=t, n_boot=args.boot, seed=args.seed) for t in tasks]
     if args.out:
+        from studies.report import write_compare_figure
+
         write_json(Path(args.out) / "compare.json", results)
+        write_compare_figure(results, Path(args.out) / "compare.png")
     if args.json:
         emit_json(results)
     else:
