@@ -84,12 +84,13 @@ class _CommonParams:
     ransac_iterations: int = 64
     ransac_threshold_m: float = 0.03
     ransac_max_points: int = 2000
-    # Hypotheses lose below_weight per point lying more than below_m under them: a wall
-    # or table top taken for the floor has the floor below it. Measured here: weight 1
-    # made a level camera over a wide pit (sim "hole" seed 0) take the pit bottom for
-    # the floor (the floor has the pit below it); 0.25 keeps both cases right.
+    # Hypotheses (and parallel levels) lose below_weight per point lying more than
+    # below_m under them: a wall or a table top taken for the floor has the floor below
+    # it, a real floor only holes. Measured here on 60 random sim frames: weight 0.25 /
+    # 1 / 2 leave 4 / 2 / 2 frames with a large box top taken for the floor; the level
+    # camera over a pit (tests) stays right up to 1.
     below_m: float = 0.15
-    below_weight: float = 0.25
+    below_weight: float = 1.0
     # A floor level must hold peak_ratio times the points of the levels peak_offset_m
     # above and below it (a wall seen at a known tilt spreads evenly over all levels).
     peak_offset_m: float = 0.10
@@ -115,6 +116,10 @@ class DCGDParams(_CommonParams):
     # Columns with no pixel in a cut that may sit inside one sub-cut (decimated
     # columns): Kinect dropouts leave single empty columns on the floor.
     max_gap: int = 2
+    # Sub-cuts of one cut at most this many (decimated) columns apart are neighbours for
+    # the convex test (max_gap + 1: they touch but for a dropout). Measured here: 3, 12
+    # and 30 columns give the same results on 60 random sim frames.
+    meet_gap: int = 3
     # Rounds of convex removal (stacked bumps need one round per level; 4 covers a box
     # on a box on a box, more changes nothing on the sim scenes).
     rounds: int = 4
@@ -320,7 +325,7 @@ def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.
     y_first, y_last = cy[starts], cy[ends]
     alive = size >= p.size_err
     # step 4: remove convex sub-cuts (higher than every adjacent sub-cut), repeatedly
-    adj_gap = p.max_gap + 1  # sub-cuts this close (columns) meet
+    adj_gap = p.meet_gap  # sub-cuts this close (columns) meet
     for _ in range(p.rounds):
         ids = np.flatnonzero(alive)
         if ids.size < 2:

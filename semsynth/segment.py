@@ -185,7 +185,18 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
         lab[rr[far], cc[far]] = -1
     lab = lab[:h, :w]
     np.copyto(lab, np.int32(-1), where=~occ)
-    return lab, int(keep.size)
+    # block sizes were estimates and edge pixels were dropped: renumber by the exact
+    # pixel counts if that changes the order or empties (or shrinks away) a segment
+    k = int(keep.size)
+    counts = np.bincount(lab.ravel() + 1, minlength=k + 1)[1:]
+    if k and ((counts < max(1, p.min_pixels)).any() or (np.diff(counts) > 0).any()):
+        order = np.argsort(-counts, kind="stable")
+        order = order[counts[order] >= max(1, p.min_pixels)]
+        lut = np.full(k + 1, -1, dtype=np.int32)
+        lut[order + 1] = np.arange(order.size, dtype=np.int32)
+        lab = lut[lab + 1]
+        k = int(order.size)
+    return lab, k
 
 
 def _dbscan(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> np.ndarray:
