@@ -17,10 +17,12 @@ World
     them exactly.
 
 Observation (``gymnasium.spaces.Dict``)
-    ``touch``     uint8 (k * k,), the k x k patch row-major (``reshape(k, k)``; flat because
-                  stable-baselines3 accepts only 1-D vectors or images): felt level scaled to 0..250 (level * 250 / (n_levels - 1)), the
-                  mean along the path; 255 marks a pin that moved during the step (a moving pin
-                  cannot be read). Pins off the active area feel like level 0 (the housing).
+    ``touch``     uint8 (k * k,): the k x k patch, row-major (``reshape(k, k)``; flat because
+                  stable-baselines3 takes only 1-D vectors or images). Felt level scaled to
+                  0..250 (level * 250 / (n_levels - 1)): the mean along the path plus the finger
+                  model's sensing noise (``noise_mm``, Gaussian on each pin's height;
+                  ``sensing_noise=False`` turns it off). 255 marks a pin that moved during the
+                  step (a moving pin cannot be read). Pins off the active area feel like level 0.
     ``position``  float32 (2,) in [0, 1]: finger x / width, y / depth (proprioception: the user
                   knows where the hand is even on devices without touch sensing).
     ``velocity``  float32 (2,) in [-1, 1]: finger velocity / maximum speed.
@@ -104,6 +106,7 @@ class EnvConfig:
     action_format: str = "box"
     scene_update_s: float | None = None  # a new frame (the scene shifted) arrives at this time
     settled_start: bool = True  # the first frame is already drawn when the episode starts
+    sensing_noise: bool = True  # add the finger model's height noise (noise_mm) to every felt pin
 
 
 class TactileEnv(gym.Env):
@@ -118,7 +121,7 @@ class TactileEnv(gym.Env):
                  dynamics: FingerDynamics | dict | None = None, layout: LayoutParams | dict | None = None,
                  discrete: bool = False, discrete_speed: float = 0.5, action_format: str = "box",
                  n_path_samples: int = 4, scene_update_s: float | None = None, settled_start: bool = True,
-                 render_mode: str | None = None):
+                 sensing_noise: bool = True, render_mode: str | None = None):
         super().__init__()
         if not (isinstance(time_budget_s, int | float) and math.isfinite(time_budget_s) and time_budget_s > 0):
             raise InputError(f"time_budget_s must be a positive number of seconds, got {time_budget_s!r}")
@@ -141,7 +144,7 @@ class TactileEnv(gym.Env):
                                 time_budget_s=float(time_budget_s), n_path_samples=int(n_path_samples),
                                 discrete=bool(discrete), discrete_speed=float(discrete_speed),
                                 action_format=action_format, scene_update_s=scene_update_s,
-                                settled_start=bool(settled_start))
+                                settled_start=bool(settled_start), sensing_noise=bool(sensing_noise))
         self.render_mode = render_mode
         self.label_names: tuple[str, ...] = tuple(self.label_set.labels)
         self.dt = self.dyn.dt
@@ -179,6 +182,12 @@ class TactileEnv(gym.Env):
         lv = spec.n_levels - 1
         # uint8 value for a sum of S levels: round(sum / S * 250 / (n_levels - 1))
         self._touch_lut = np.round(np.arange(S * lv + 1) / S * (TOUCH_MAX / lv)).astype(np.uint8)
+        # Sensing noise of the finger model (sd of a pin's perceived height), in touch units:
+        # heights -> levels by the device's mean level step, levels -> 0..250.
+        hs = spec.level_heights_mm
+        step_mm = (hs[-1] - hs[0]) / lv
+        self._noise_sd = (float(self.finger.noise_mm) / step_mm * (TOUCH_MAX / lv)) if sensing_noise else 0.0
+        self._touch_scale_sum = TOUCH_MAX / lv / S
         self._levels_pad = np.zeros(self._hp * self._wp, dtype=np.intp)
         self._moving_pad = np.zeros(self._hp * self._wp, dtype=bool)
 
@@ -401,7 +410,11 @@ class TactileEnv(gym.Env):
 
     def _feel(self, idx: np.ndarray) -> None:
         s = self._levels_pad[idx].sum(axis=0)
-        touch = self._touch_lut[s]
+        if self._noise_sd > 0.0:
+            noisy = s * self._touch_scale_sum + self.np_random.normal(0.0, self._noise_sd, s.shape)
+            touch = np.clip(np.rint(noisy), 0, TOUCH_MAX).astype(np.uint8)
+        else:
+            touch = self._touch_lut[s]
         if self._outside_patch is not None:
             touch[self._outside_patch] = 0
         if self._any_moving:
@@ -431,7 +444,9 @@ class TactileEnv(gym.Env):
     def _scene_update(self, t: float) -> None:
         """A new frame arrives mid-episode: the scene shifted by a few pins (the user moved)."""
         rng = self.np_random
-        dr, dc = (int(v) for v in rng.integers(-3, 4, size=2))
+        dr = dc = 0
+        while dr == 0 and dc == 0:  # a real move: 1-3 pins in some direction
+            dr, dc = (int(v) for v in rng.integers(-3, 4, size=2))
         self.scene = self.scene.shifted(dr, dc, self._active)
         self._updated = True
         self._display.show(self.device_frame(self.scene), t)

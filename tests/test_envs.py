@@ -175,7 +175,7 @@ def test_finger_stays_on_device_and_has_inertia():
 
 
 def test_still_finger_feels_what_semsynth_touch_feels():
-    env = gym.make("SemSynth/TactileIdentify-v0").unwrapped
+    env = gym.make("SemSynth/TactileIdentify-v0", sensing_noise=False).unwrapped
     spec = load_device("basisr")
     for seed in range(5):
         obs, _ = env.reset(seed=seed)
@@ -198,7 +198,7 @@ def test_fast_swipe_feels_less_than_slow():
     finger, spec = FingerModel(), load_device("basisr")
 
     def error(speed):
-        env = gym.make("SemSynth/TactileIdentify-v0", start_jitter_mm=0.0).unwrapped
+        env = gym.make("SemSynth/TactileIdentify-v0", start_jitter_mm=0.0, sensing_noise=False).unwrapped
         errs = []
         for seed in range(12):
             env.reset(seed=seed)
@@ -333,7 +333,8 @@ def test_pipeline_scene_folder(tmp_path):
     np.save(tmp_path / "pins.npy", frame)
     (tmp_path / "scene.json").write_text(json.dumps(
         {"segments": [{"id": 0, "label": "sit", "pin": [25, 35], "height_class": 1}]}))
-    env = gym.make("SemSynth/TactileLocate-v0", scene=str(tmp_path), target="sit", p_absent=0.0).unwrapped
+    env = gym.make("SemSynth/TactileLocate-v0", scene=str(tmp_path), target="sit", p_absent=0.0,
+                   sensing_noise=False).unwrapped
     env.reset(seed=0)
     assert env.target == env.label_set.label_for("sit").name
     env.body.place(*env.pin_centre_mm(25, 35))
@@ -344,7 +345,7 @@ def test_pipeline_scene_folder(tmp_path):
 def test_batched_fingers_match_the_env():
     from envs.batched import BatchedFingers
 
-    env = gym.make("SemSynth/TactileExplore-v0").unwrapped
+    env = gym.make("SemSynth/TactileExplore-v0", sensing_noise=False).unwrapped
     env.reset(seed=11)
     bf = BatchedFingers(env.scene.frame, 3)
     bf.reset(pos_mm=np.array([[env.body.x, env.body.y]] * 3))
@@ -382,3 +383,18 @@ def test_human_render_mode_runs_headless():
     for _ in range(3):
         assert env.step(np.array([0.5, 0.0, -1.0], np.float32))[0] is not None
     env.close()
+
+
+def test_sensing_noise_follows_the_finger_model():
+    from semsynth.touch import FingerModel
+
+    def spread(noise_mm):
+        env = gym.make("SemSynth/TactileIdentify-v0", finger=FingerModel(noise_mm=noise_mm)).unwrapped
+        env.reset(seed=0)
+        t = np.array([env.step(np.array([0, 0, -1], np.float32))[0]["touch"] for _ in range(40)], float)
+        return t[5:].std(axis=0).mean()  # the finger is at rest after a few steps
+
+    assert spread(0.0) == 0.0
+    # sd 0.2 mm on 0.5 mm level steps = 0.4 level = 20 touch units (less where clipped at 0)
+    assert 12 < spread(0.2) < 24
+    assert spread(0.4) > 1.6 * spread(0.2)
