@@ -120,6 +120,10 @@ class DCGDParams(_CommonParams):
     # the convex test (max_gap + 1: they touch but for a dropout). Measured here: 3, 12
     # and 30 columns give the same results on 60 random sim frames.
     meet_gap: int = 3
+    # The cuts run on every row_step-th row of the decimated grid (all its columns).
+    # Measured here on 60 random sim frames: 2 (every 4th image row) halves the time of
+    # the cuts but takes a box top for the floor on 2 more frames, so 1.
+    row_step: int = 1
     # Rounds of convex removal (stacked bumps need one round per level; 4 covers a box
     # on a box on a box, more changes nothing on the sim scenes).
     rounds: int = 4
@@ -191,12 +195,17 @@ def _normalise_plane(n: np.ndarray, d: float) -> np.ndarray:
     return np.array([n[0], n[1], n[2], d], dtype=np.float64)
 
 
-def _lsq_plane(pts: np.ndarray) -> np.ndarray:
-    """Total least-squares plane through (N, 3) points (smallest singular vector)."""
+def _lsq_plane(pts: np.ndarray, max_points: int = 20000) -> np.ndarray:
+    """Total least-squares plane through (N, 3) points: the eigenvector of the smallest
+    eigenvalue of their 3 x 3 scatter matrix (an SVD of the N x 3 matrix took ~4 ms for
+    6e4 points here). More than max_points are thinned by an even stride."""
+    if len(pts) > max_points:
+        pts = pts[:: -(-len(pts) // max_points)]
     pts = pts.astype(np.float64)
     c = pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(pts - c, full_matrices=False)
-    n = vt[2]
+    x = pts - c
+    _, vec = np.linalg.eigh(x.T @ x)
+    n = vec[:, 0]
     return _normalise_plane(n, -float(n @ c))
 
 
@@ -214,7 +223,7 @@ def _ransac_plane(
         return None
     rng = np.random.default_rng(p.seed)
     if n_pts > p.ransac_max_points:
-        pts = pts[rng.choice(n_pts, p.ransac_max_points, replace=False)]
+        pts = pts[rng.integers(0, n_pts, p.ransac_max_points)]  # (a permutation costs ~1 ms)
         n_pts = len(pts)
     pts = pts.astype(np.float64)
     hyp = pts if hyp_pts is None or len(hyp_pts) < 3 else hyp_pts.astype(np.float64)
@@ -461,11 +470,11 @@ def detect_ground(
     if not in_range.any():
         return none_found(f"no depth reading within {params.z_min_m}-{params.z_max_m} m")
     s = max(1, int(params.step))
-    sub_pts = pts[::s, ::s]
+    sub_pts = np.ascontiguousarray(pts[::s, ::s])  # gathers from a strided view are slow
     sub_valid = in_range[::s, ::s]
     if method == "dcgd":
-        cand = dcgd_candidates(sub_pts, sub_valid, params)
-        cand_pts = sub_pts[cand]
+        r = max(1, int(params.row_step))
+        cand_pts = sub_pts[::r][dcgd_candidates(sub_pts[::r], sub_valid[::r], params)]
         if len(cand_pts) < 3:
             return none_found("DCGD kept no floor candidates")
         plane = _ransac_plane(cand_pts, params, params.ransac_iterations, params.ransac_threshold_m)
