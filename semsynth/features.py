@@ -144,10 +144,9 @@ def compute_features(
     if full.min() < -1:
         raise InputError("segment labels must be -1 (none) or 0, 1, 2, ...")
     n_labels = int(full.max()) + 1
-    n_true = np.bincount(full + 1, minlength=n_labels + 1)[1:]
-    no_reading = full[~np.isfinite(points_ground[..., 1]).ravel()]
-    if no_reading.size and no_reading.max() >= 0:  # labelled pixels without a reading
-        n_true = n_true - np.bincount(no_reading + 1, minlength=n_labels + 1)[1:]
+    # true counts: labelled pixels with a reading (segment() labels no others)
+    with_reading = np.where(np.isfinite(points_ground[..., 1]).ravel(), full + 1, 0)
+    n_true = _count(with_reading, n_labels + 1)[1:]
     s = max(1, int(t.step))
     pts, counts = _grouped(points_ground[::s, ::s], labels[::s, ::s], n_true.size)
     # a segment too thin to survive the decimation is measured on all its pixels
@@ -185,14 +184,26 @@ def compute_features(
     return out
 
 
+def _count(keys: np.ndarray, n: int) -> np.ndarray:
+    """np.bincount(keys, minlength=n) for keys in 0..n-1; cv2.calcHist on uint8 when
+    n <= 256 (0.1 ms for a 640 x 480 frame here, against 0.4 ms)."""
+    if n <= 256:
+        u8 = np.ascontiguousarray(keys, dtype=np.uint8).reshape(1, -1)
+        return cv2.calcHist([u8], [0], None, [n], [0, n]).ravel().astype(np.int64)
+    return np.bincount(keys, minlength=n)
+
+
 def _grouped(points: np.ndarray, labels: np.ndarray, n_labels: int) -> tuple[np.ndarray, np.ndarray]:
     """Points with a reading and a label, grouped by label, and the count per label."""
-    flat = labels.ravel()
+    key = labels.ravel() + 1  # 0 = unlabelled, sorts first
     pts_all = points.reshape(-1, 3)
-    counts = np.bincount(flat + 1, minlength=n_labels + 1)  # counts[0]: unlabelled
-    # numpy's stable sort is a radix sort for 16-bit keys (~1 ms for a 640 x 480 frame
-    # here, against ~10 ms for int32); unlabelled (-1) sort first
-    key = flat.astype(np.int16) if n_labels <= 32767 else flat
+    # numpy's stable sort is a radix sort for 8- and 16-bit keys (0.9 / 1.9 ms for a
+    # 640 x 480 frame here, against ~10 ms for int32)
+    if n_labels + 1 <= 256:
+        key = key.astype(np.uint8)
+    elif n_labels + 1 <= 32767:
+        key = key.astype(np.int16)
+    counts = _count(key, n_labels + 1)
     idx = np.argsort(key, kind="stable")[counts[0]:]
     pts = np.take(pts_all, idx, axis=0).astype(np.float32, copy=False)  # 7x faster than [idx]
     counts = counts[1:]
