@@ -426,12 +426,13 @@ def detect_ground(
     empty = np.zeros((hgt, wid), dtype=bool)
     warnings: list[str] = []
 
-    def none_found(reason: str, plane=None, est_pose=None) -> GroundResult:
+    def none_found(reason: str) -> GroundResult:
+        # a rejected estimate is named in the warning, not returned: downstream stages
+        # must not place objects with an implausible pose
         warnings.append(f"no ground found: {reason}")
         return GroundResult(
-            mask=empty, hole_mask=empty.copy(), plane=plane, pose=est_pose if pose is None else pose,
-            estimated=pose is None, found=False, method=method, warnings=warnings, in_range=in_range,
-            height_m=None,
+            mask=empty, hole_mask=empty.copy(), plane=None, pose=None, estimated=True, found=False,
+            method=method, warnings=warnings, in_range=in_range, height_m=None,
         )
 
     if pose is not None and not math.isfinite(pose.height_m):
@@ -489,7 +490,7 @@ def detect_ground(
         return none_found("no plane with an upward normal")
     est_pose, problems = _check_plane(plane, params)
     if problems:
-        return none_found("; ".join(problems), plane, est_pose)
+        return none_found("; ".join(problems))
     # least-squares fit on the decimated pixels within fit_band_m of the plane (wider
     # than the per-pixel decision: a short stretch of floor constrains pitch poorly, so
     # every floor pixel helps), then the per-pixel decision at full resolution
@@ -505,6 +506,5 @@ def detect_ground(
     height, ground, hole = _decide(pts, in_range, plane, params)
     n = int(ground.sum())
     if n < params.min_ground_pixels:
-        return none_found(f"only {n} pixels on the best floor plane (need {params.min_ground_pixels})",
-                          plane, est_pose)
+        return none_found(f"only {n} pixels on the best floor plane (need {params.min_ground_pixels})")
     return GroundResult(ground, hole, plane, est_pose, True, True, method, warnings, in_range, height)

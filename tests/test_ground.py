@@ -90,7 +90,7 @@ def test_known_pitch_and_roll_unknown_height(pose):
 def test_no_ground_scene_reports_not_found(pose):
     fr = frame("no_ground", 0, pose, True)
     res = ground.detect_ground(CAM.backproject(fr.depth), CAM)
-    assert not res.found
+    assert not res.found and res.pose is None and res.plane is None
     assert not res.mask.any() and not res.hole_mask.any()
     assert any("no ground" in w for w in res.warnings)
 
@@ -202,3 +202,4 @@ def test_random_depth_never_crashes(seed, nan_frac, lo, span, method, tilt):
         assert res.plane is not None and math.isfinite(res.pose.height_m)
     else:
         assert res.warnings
+        assert (res.pose == pose) if tilt else (res.pose is None)
