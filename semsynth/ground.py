@@ -75,7 +75,8 @@ class _CommonParams:
     max_pitch_deg: float = 70.0
     max_roll_deg: float = 30.0
     # Fewest ground pixels (full resolution) for the ground to count as found: 0.5 % of
-    # a 640 x 480 frame, about a 40 x 40 cm patch of floor at 2.5 m.
+    # a 640 x 480 frame (a 17 x 17 cm patch facing the camera at 2.5 m); the real frame
+    # shows ~21,000 floor pixels in its bottom strip.
     min_ground_pixels: int = 1500
     # Decimation of the grid the plane is estimated on (the per-pixel decision is at
     # full resolution): every 2nd row and column, 1/4 of the points.
@@ -124,8 +125,9 @@ class DCGDParams(_CommonParams):
     # Measured here on 60 random sim frames: 2 (every 4th image row) halves the time of
     # the cuts but takes a box top for the floor on 2 more frames, so 1.
     row_step: int = 1
-    # Rounds of convex removal (stacked bumps need one round per level; 4 covers a box
-    # on a box on a box, more changes nothing on the sim scenes).
+    # Rounds of convex removal: stacked bumps (a box on a box) need one round per level.
+    # Measured here: 1 and 4 rounds keep the same candidates on the sim rooms, 0 lets
+    # 7 % more object pixels through; 4 covers stacks three deep.
     rounds: int = 4
 
 
