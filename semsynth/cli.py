@@ -25,6 +25,8 @@ COMMANDS: tuple[str, ...] = (
     "legibility",
     "study",
     "explore",
+    "classify",
+    "train",
 )
 
 

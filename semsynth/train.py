@@ -363,6 +363,9 @@ def train(cfg: TrainConfig) -> TrainResult:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["opt"])
         sched.load_state_dict(ck["sched"])
+        # resuming with more epochs stretches the rest of the cosine to the new end
+        # (the recursive cosine continues from the current rate and reaches eta_min there)
+        sched.T_max = cfg.epochs * steps_per_epoch
         gen.set_state(ck["gen"])
         start_epoch, best, history = ck["epoch"], ck["best"], ck["history"]
     from tqdm import tqdm

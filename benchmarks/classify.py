@@ -1,0 +1,132 @@
+"""Classifier speed and accuracy of the shipped weights.
+
+    OMP_NUM_THREADS=1 python benchmarks/classify.py [--repeats 50] [--accuracy] [--json out.json]
+
+Speed (issue #3 target: <= 2 ms per segment, median, batch of 8, one thread): eight
+segments of held-out procedural furniture seen by the simulated Kinect, 2,000-20,000
+points each as the pipeline hands them over, classified with ``predict_batch``; the time
+includes the input checks and the resampling. The full-width paper model at 1,024 points
+is timed beside it for scale (``--paper``).
+
+``--accuracy`` evaluates the shipped weights on the held-out test set (styles never
+trained on, see semsynth.shapes.HELD_OUT): per-class precision and recall on whole and
+partial clouds, semantic and fine -- the model card's table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+
+def segments(n: int = 8, seed: int = 0) -> list[np.ndarray]:
+    from semsynth import shapes
+    from semsynth.shapes.views import partial_cloud
+
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        fine = shapes.FINE_CLASSES[len(out) * 5 % 14]
+        p = partial_cloud(shapes.generate(fine, rng, str(rng.choice(shapes.HELD_OUT[fine]))), rng)
+        if p is None:
+            continue
+        size = int(rng.integers(2000, 20000))
+        out.append(p[rng.choice(len(p), size)] + rng.normal(0, 0.002, (size, 3)).astype(np.float32))
+    return out
+
+
+def time_batch(fn, batch, repeats: int) -> float:
+    for _ in range(3):
+        fn(batch)
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn(batch)
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts) * 1000.0 / len(batch)
+
+
+def accuracy_table(clf, per_class: int) -> dict:
+    from semsynth.train import class_report, load_or_make
+
+    ds = load_or_make("test", per_class, 2, 0, None)
+    from semsynth import shapes
+
+    preds = []
+    for i in range(0, len(ds), 64):
+        preds += clf.predict_batch([p.astype(np.float32) for p in ds.points[i:i + 64]])
+    sem_true = np.array([shapes.SEMANTIC_CLASSES.index(shapes.SEMANTIC_OF[shapes.FINE_CLASSES[f]]) for f in ds.fine])
+    sem_pred = np.array([shapes.SEMANTIC_CLASSES.index(p.label) for p in preds])
+    fine_pred = np.array([shapes.FINE_CLASSES.index(p.fine_label) for p in preds])
+    out = {}
+    for kind, mask in (("whole", ds.kind == 0), ("partial", ds.kind == 1)):
+        out[kind] = {"semantic": class_report(sem_true[mask], sem_pred[mask], shapes.SEMANTIC_CLASSES),
+                     "fine": class_report(ds.fine[mask], fine_pred[mask], shapes.FINE_CLASSES)}
+    return out
+
+
+def print_table(acc: dict) -> None:
+    for level in ("semantic", "fine"):
+        names = acc["whole"][level]["labels"]
+        print(f"\n{level} (held-out styles)   whole P / R       partial P / R")
+        for n in names:
+            w, p = acc["whole"][level]["per_class"][n], acc["partial"][level]["per_class"][n]
+            f = lambda v: "  -  " if v is None else f"{v:.3f}"
+            print(f"  {n:12s} {f(w['precision'])} / {f(w['recall'])}   {f(p['precision'])} / {f(p['recall'])}")
+        print(f"  {'accuracy':12s} {acc['whole'][level]['accuracy']:.3f} (n={acc['whole'][level]['n']})"
+              f"      {acc['partial'][level]['accuracy']:.3f} (n={acc['partial'][level]['n']})")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeats", type=int, default=50)
+    ap.add_argument("--accuracy", action="store_true", help="also the held-out accuracy table")
+    ap.add_argument("--per-class", type=int, default=80, help="held-out meshes per class for --accuracy")
+    ap.add_argument("--paper", action="store_true", help="also time the paper-size model (slow)")
+    ap.add_argument("--views", type=int, default=None, help="test-time views (default: the classifier's)")
+    ap.add_argument("--json", default=None, help="write the results here")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    from semsynth.classify import load_default
+    from semsynth.pointnet import PointNet, fold_batchnorm, n_parameters
+
+    clf = load_default(views=args.views) if args.views else load_default()
+    batch = segments(8)
+    res = {"threads": torch.get_num_threads(), "batch": len(batch), "points": clf.points, "views": clf.views,
+           "width": clf.meta["model"]["width"], "parameters": n_parameters(clf.model),
+           "segment_sizes": [len(b) for b in batch]}
+    res["ms_per_segment"] = time_batch(clf.predict_batch, batch, args.repeats)
+    x = torch.from_numpy(np.concatenate([clf._prepare(b, "zup", None) for b in batch]))
+    with torch.inference_mode():
+        res["ms_per_segment_network_only"] = time_batch(lambda b: clf.model(b), x, args.repeats)
+    if args.paper:
+        paper = fold_batchnorm(PointNet(40, 1.0, tnet_points=None))
+        xp = torch.randn(8, 1024, 3)
+        with torch.inference_mode():
+            res["paper_model_ms_per_segment_1024pts"] = time_batch(lambda b: paper(b), xp, max(5, args.repeats // 10))
+    print(f"classifier: width {res['width']}, {res['points']} points, {res['parameters']:,} parameters, "
+          f"{clf.views} view(s), 1 thread, batch of 8")
+    print(f"  {res['ms_per_segment']:.2f} ms per segment (median, incl. checks and resampling; target <= 2 ms)")
+    print(f"  {res['ms_per_segment_network_only']:.2f} ms per segment for the network alone (all views)")
+    if args.paper:
+        print(f"  paper-size PointNet at 1,024 points: {res['paper_model_ms_per_segment_1024pts']:.1f} ms per segment")
+    if args.accuracy:
+        res["accuracy"] = accuracy_table(clf, args.per_class)
+        print_table(res["accuracy"])
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,59 @@
+"""``semsynth train --out DIR``: train the segment classifier (procedural data or ModelNet)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import emit_json
+    from ..errors import InputError
+    from ..train import TrainConfig, train
+
+    data = args.data[0]
+    path = args.data[1] if len(args.data) > 1 else None
+    if len(args.data) > 2 or (data == "procedural" and path) or (data == "modelnet" and not path):
+        raise InputError("--data takes 'procedural' or 'modelnet PATH'")
+    cfg = TrainConfig(out_dir=args.out, classes=args.classes, data=data, data_path=path, epochs=args.epochs,
+                      points=args.points, width=args.width, batch_size=args.batch_size, seed=args.seed,
+                      train_per_class=args.train_per_class, resume=args.resume, threads=args.threads,
+                      init_from=args.init_from,
+                      max_minutes=args.max_minutes, progress=not args.json, cache_dir=args.cache_dir)
+    res = train(cfg)
+    test = res.metrics["test"]
+    summary = {
+        "out_dir": str(res.out_dir), "epochs_done": res.epochs_done, "best_val_semantic": res.best_val_accuracy,
+        "samples_per_s": res.samples_per_s, "epoch_s": res.epoch_s,
+        "test": {kind: {lvl: rep["accuracy"] for lvl, rep in test[kind].items()} for kind in test},
+    }
+    if args.json:
+        emit_json(summary)
+    else:
+        print(f"trained {res.epochs_done} epochs ({res.samples_per_s:.0f} samples/s, {res.epoch_s:.0f} s/epoch); "
+              f"best validation semantic accuracy {res.best_val_accuracy:.3f}")
+        for kind, levels in summary["test"].items():
+            print(f"held-out test {kind}: " + ", ".join(f"{k} {v:.3f}" for k, v in levels.items()))
+        print(f"wrote best.pt, last.pt, metrics.json and confusion PNGs to {res.out_dir}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train the PointNet segment classifier")
+    p.add_argument("--out", required=True, help="output folder (checkpoints, metrics.json, confusion PNGs)")
+    p.add_argument("--classes", choices=("fine", "semantic"), default="fine",
+                   help="fine: 14 ModelNet40-named classes (semantic derived); semantic: 6 classes")
+    p.add_argument("--data", nargs="+", default=["procedural"], metavar="SOURCE",
+                   help="'procedural' (default, generated here) or 'modelnet PATH' (<class>/{train,test}/*.off)")
+    p.add_argument("--epochs", type=int, default=12)
+    p.add_argument("--points", type=int, default=384, help="points per cloud (default 384)")
+    p.add_argument("--width", type=float, default=0.25, help="layer width multiplier (1 = the paper's PointNet)")
+    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--train-per-class", type=int, default=1200, help="procedural training meshes per class")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1: fastest on busy shared cores)")
+    p.add_argument("--init-from", default=None, help="warm start from the model of this checkpoint")
+    p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this")
+    p.add_argument("--cache-dir", default=None, help="procedural data cache (default ~/.cache/semsynth)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    p.add_argument("--json", action="store_true", help="print machine-readable results (no progress bar)")
+    p.set_defaults(func=run)

@@ -1,0 +1,155 @@
+"""The shipped classifier: API, input checks, invariances, held-out accuracy, the real
+chair, and the ``semsynth classify`` command."""
+
+import json
+
+import numpy as np
+import pytest
+
+from semsynth import shapes
+from semsynth.classify import MIN_POINTS, Prediction, ground_to_zup, load, load_default
+from semsynth.errors import InputError
+from semsynth.shapes.views import partial_cloud, whole_cloud
+
+
+@pytest.fixture(scope="module")
+def clf():
+    return load_default()
+
+
+@pytest.fixture(scope="module")
+def held_out_whole():
+    """100 whole clouds of held-out styles (never trained on), about 7 per class."""
+    rng = np.random.default_rng(12345)
+    out = []
+    for k in range(100):
+        fine = shapes.FINE_CLASSES[k % 14]
+        style = shapes.HELD_OUT[fine][k // 14 % len(shapes.HELD_OUT[fine])]
+        out.append((fine, whole_cloud(shapes.generate(fine, rng, style), 2048, rng)))
+    return out
+
+
+def test_prediction_fields(clf):
+    rng = np.random.default_rng(0)
+    pred = clf.predict(whole_cloud(shapes.generate("chair", rng), 2048, rng))
+    assert isinstance(pred, Prediction)
+    assert pred.label in shapes.SEMANTIC_CLASSES and pred.fine_label in shapes.FINE_CLASSES
+    assert shapes.SEMANTIC_OF[pred.fine_label] == pred.label or pred.prob < 0.9
+    assert 0 < pred.prob <= 1 and pred.prob == pytest.approx(pred.probs[pred.label])
+    assert sum(pred.probs.values()) == pytest.approx(1.0, abs=1e-4)
+    assert pred.prob >= pred.fine_prob - 1e-6  # a semantic class holds at least its fine class's mass
+    assert set(pred.to_dict()) == {"label", "fine_label", "prob", "fine_prob", "probs"}
+
+
+def test_held_out_whole_cloud_accuracy(clf, held_out_whole):
+    preds = clf.predict_batch([p for _, p in held_out_whole])
+    sem = np.mean([p.label == shapes.SEMANTIC_OF[f] for (f, _), p in zip(held_out_whole, preds, strict=True)])
+    fine = np.mean([p.fine_label == f for (f, _), p in zip(held_out_whole, preds, strict=True)])
+    assert sem >= 0.9, sem
+    assert fine >= 0.7, fine
+
+
+def test_held_out_partial_accuracy(clf):
+    rng = np.random.default_rng(777)
+    clouds, truth = [], []
+    while len(clouds) < 56:
+        fine = shapes.FINE_CLASSES[len(clouds) % 14]
+        p = partial_cloud(shapes.generate(fine, rng, str(rng.choice(shapes.HELD_OUT[fine]))), rng)
+        if p is not None:
+            clouds.append(p)
+            truth.append(shapes.SEMANTIC_OF[fine])
+    acc = np.mean([p.label == t for p, t in zip(clf.predict_batch(clouds), truth, strict=True)])
+    assert acc >= 0.75, acc  # interim weights: 0.77 on these 56; raised with the final weights
+
+
+def test_batch_equals_single_and_is_deterministic(clf, held_out_whole):
+    clouds = [p for _, p in held_out_whole[:5]]
+    batch = clf.predict_batch(clouds)
+    for c, b in zip(clouds, batch, strict=True):
+        single = clf.predict(c)
+        assert single.label == b.label and single.prob == pytest.approx(b.prob, abs=1e-5)
+    assert clf.predict_batch([]) == []
+
+
+def test_invariant_to_position_and_scale_and_any_n(clf, held_out_whole):
+    _, cloud = held_out_whole[3]
+    base = clf.predict(cloud)
+    moved = clf.predict(cloud * 1.7 + np.array([4.0, -2.0, 0.5]))
+    assert moved.label == base.label and moved.prob == pytest.approx(base.prob, abs=1e-4)
+    # any N from 50 to 200,000: resampled inside
+    rng = np.random.default_rng(0)
+    few = clf.predict(cloud[rng.choice(len(cloud), MIN_POINTS, replace=False)])
+    many = clf.predict(np.repeat(cloud, 90, axis=0) + rng.normal(0, 0.002, (len(cloud) * 90, 3)))
+    assert few.label in shapes.SEMANTIC_CLASSES and many.label == base.label
+
+
+def test_ground_frame_input(clf, held_out_whole):
+    _, cloud = held_out_whole[7]
+    ground = cloud[:, [0, 2, 1]] * [1, 1, -1]  # (x, y_up, z) with z = -y_zup: inverse of ground_to_zup
+    assert np.allclose(ground_to_zup(ground), cloud, atol=1e-6)
+    assert clf.predict(ground, frame="ground").prob == pytest.approx(clf.predict(cloud).prob, abs=1e-5)
+
+
+@pytest.mark.parametrize("bad", [np.zeros((0, 3)), np.zeros((100, 2)), np.zeros((10, 3)), np.ones((49, 3)),
+                                 np.full((100, 3), np.nan), np.r_[np.random.rand(99, 3), [[np.inf, 0, 0]]],
+                                 np.ones((100, 3)), [["a", "b", "c"]] * 60, np.zeros((5, 100, 3))])
+def test_bad_input(clf, bad):
+    with pytest.raises(InputError):
+        clf.predict(bad)
+    with pytest.raises(ValueError):  # InputError is a ValueError
+        clf.predict_batch([np.random.rand(100, 3), bad])
+
+
+def test_frame_argument_and_weights_errors(clf, tmp_path):
+    with pytest.raises(InputError):
+        clf.predict(np.random.rand(100, 3), frame="camera")
+    with pytest.raises(InputError, match="not found"):
+        load(tmp_path / "none.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="not a SemSynth weights file"):
+        load(tmp_path / "junk.pt")
+
+
+def test_shipped_weights_are_small_and_documented():
+    from semsynth.classify import DEFAULT_WEIGHTS
+
+    assert DEFAULT_WEIGHTS.stat().st_size < 4 * 2**20
+    card = json.loads(DEFAULT_WEIGHTS.with_suffix(".json").read_text())
+    assert card["classes"] == list(shapes.FINE_CLASSES)
+    assert card["test"]["whole"]["semantic"] >= 0.9
+
+
+def test_real_chair_segment(clf, real_depth_path):
+    """The chair of the real Kinect frame (segmented by the pipeline) is labelled sit."""
+    from semsynth.camera import Camera
+    from semsynth.pipeline import Pipeline
+
+    res = Pipeline(camera=Camera.preset("kinect1"), classifier=None).run(real_depth_path)
+    # the chair: the biggest segment between 0.6 and 1.1 m tall whose centre is in front of the camera
+    cands = [s for s in res.segments if 0.6 < s.height_m < 1.1 and abs(s.centroid_m[0] - 0.2) < 0.4
+             and s.n_points > 2000]
+    assert cands
+    chair = max(cands, key=lambda s: s.n_points)
+    pred = clf.predict(chair.points, frame="ground")
+    assert pred.label == "sit" and pred.prob > 0.85, pred
+
+
+def test_cli_classify(tmp_path, capsys, held_out_whole):
+    from semsynth.cli import main
+
+    np.save(tmp_path / "a.npy", held_out_whole[0][1])
+    m = shapes.generate("bathtub", np.random.default_rng(0), "built_in/oval")
+    m.vertices = ground_to_zup(m.vertices)  # OFF files stand with +z up
+    m.export(tmp_path / "b.off")
+    assert main(["classify", str(tmp_path / "a.npy"), str(tmp_path / "b.off"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [r["file"].rsplit("/", 1)[1] for r in out] == ["a.npy", "b.off"]
+    assert all(r["label"] in shapes.SEMANTIC_CLASSES for r in out)
+    assert main(["classify", str(tmp_path / "a.npy")]) == 0
+    assert "a.npy:" in capsys.readouterr().out
+    (tmp_path / "c.obj").write_text("this is not a mesh\n")
+    np.save(tmp_path / "d.npy", np.zeros((10, 3)))
+    for bad in ("c.obj", "d.npy", "missing.ply", "e.txt"):
+        assert main(["classify", str(tmp_path / bad)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and bad in err
