@@ -1,6 +1,6 @@
 """Train the ``ppo`` explorer's search policy (stable-baselines3 PPO), save it, compare with random.
 
-    OMP_NUM_THREADS=1 python -m envs.train_ppo --steps 24000 --out envs/policies/ppo_locate_zatout2021.zip
+    OMP_NUM_THREADS=1 python -m envs.train_ppo --steps 150000 --out envs/policies/ppo_locate_zatout2021.zip
 
 Shows a tqdm progress bar (stderr), saves the policy zip, then evaluates it and the random walk
 on the same locate episodes (same seeds, same time budget) and prints both success rates.
@@ -75,7 +75,7 @@ def evaluate(policy: Path, episodes: int, seed: int, label_set: str = "zatout202
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="Train the ppo explorer's search policy.")
-    ap.add_argument("--steps", type=int, default=24_000)
+    ap.add_argument("--steps", type=int, default=150_000)
     ap.add_argument("--out", type=Path, default=Path("envs/policies/ppo_locate_zatout2021.zip"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--label-set", default="zatout2021")

@@ -130,3 +130,14 @@ def test_ppo_search_env_passes_sb3_check_and_policy_runs(tmp_path):
     assert len(results) == 2 and all(r.steps <= 75 for r in results)
     with pytest.raises(InputError):
         make_agent("ppo", gym.make("SemSynth/TactileLocate-v0"), policy=str(tmp_path / "missing.zip"))
+
+
+def test_shipped_ppo_policy_loads_and_plays():
+    pytest.importorskip("stable_baselines3")
+    from envs.agents.ppo import DEFAULT_POLICY
+
+    if not DEFAULT_POLICY.exists():
+        pytest.skip("no shipped policy")
+    env = gym.make("SemSynth/TactileLocate-v0", time_budget_s=5.0)
+    results, _ = run_episodes(env, make_agent("ppo", env), 2, seed=0)
+    assert all(1 <= r.steps <= 125 for r in results)

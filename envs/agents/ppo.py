@@ -10,13 +10,14 @@ patterns run the very same step, so locate success compares search strategies, n
 
 Policy input (a flat float32 vector, MlpPolicy): touch / 255 (k*k), position (2), velocity (2),
 time (1), the locate target one-hot (n labels), and the agent's own memory of where it has
-been: the fraction of active pins felt in each cell of a ``GRID`` coarse grid over the device.
+been, egocentric: for the ``EGO`` x ``EGO`` cells of a ``GRID`` coarse grid around the finger's
+cell, the fraction of their active pins already felt (1 for cells off the device: nothing
+there to find).
 
-Action: which cell of the ``GRID`` coarse grid to visit next (``Discrete(rows * cols)``); the
-finger goes to the cell's centre at the scripted agents' search speed (80 mm/s), handling any
-label met on the way. So the policy learns the search *strategy* (which part of the display to
-cover next, given what it has covered and where it is), the part that differs between a random
-walk and a good explorer, over a horizon of tens of decisions instead of 750 velocity steps.
+Action: ``Discrete(8)``, a move to one of the eight neighbouring cells; the finger goes to its
+centre at the scripted agents' search speed (80 mm/s), handling any label met on the way. So
+the policy learns the search *strategy* (where to go next given what it has covered), the part
+that differs between a random walk and a good explorer, in steps of a cell (~15 mm, ~0.2 s).
 
 Training (:mod:`envs.train_ppo`) runs :class:`PPOSearchEnv`: one policy step = the env steps to
 reach the chosen cell, inspections on the way included (their rewards summed). Its reward is the
@@ -37,7 +38,10 @@ from semsynth.errors import InputError
 
 from .base import ScriptedAgent
 
-GRID = (6, 8)  # chosen here: cells of about 10 x 10 pins on basisr, ~3 finger widths
+GRID = (12, 16)  # chosen here: cells of ~5 x 5 pins (15 mm) on basisr: a pass through a cell's centre
+# feels a 9 mm strip, and a 15 mm label (or a 21 mm footprint) cannot hide between two strips
+EGO = 5  # chosen here: the policy sees its cell and two cells all round
+MOVES = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))  # (drow, dcol) in cells
 NEED_POLICY = object()  # yielded by the behaviour when the policy must choose the velocity
 DEFAULT_POLICY = Path(__file__).resolve().parent.parent / "policies" / "ppo_locate_zatout2021.zip"
 
@@ -57,22 +61,27 @@ class LearnedSearchAgent(ScriptedAgent):
         self._n_active_cell = np.bincount(cell[self.active], minlength=gr * gc).astype(np.float64)
         self._n_active = float(self.active.sum())
         n = len(self.env.label_names)
-        self.obs_dim = self.k * self.k + 5 + n + gr * gc
+        self.obs_dim = self.k * self.k + 5 + n + EGO * EGO
 
     def reset(self, obs, info):
         super().reset(obs, info)
         self._waypoint = self.prev
 
-    def choose(self, cell: int) -> None:
-        """Set the next waypoint: the centre of coarse cell ``cell`` (row-major), clipped to the device."""
+    def here(self) -> tuple[int, int]:
+        r, c = self.pin(*self.prev)
+        return int(self._cell_r[r]), int(self._cell_c[c])
+
+    def choose(self, move: int) -> None:
+        """Set the next waypoint: the centre of the neighbouring cell in direction ``MOVES[move]``."""
         gr, gc = GRID
-        cell = int(np.clip(cell, 0, gr * gc - 1))
-        r, c = divmod(cell, gc)
+        dr, dc = MOVES[int(np.clip(move, 0, len(MOVES) - 1))]
+        r, c = self.here()
+        r, c = min(max(r + dr, 0), gr - 1), min(max(c + dc, 0), gc - 1)
         self._waypoint = ((c + 0.5) * self.W / gc, (r + 0.5) * self.D / gr)
 
     def _main(self):
         while True:
-            yield NEED_POLICY  # the policy picks the next cell (choose)
+            yield NEED_POLICY  # the policy picks the next move (choose)
             moved = False
             for cmd in self._goto(*self._waypoint, self.search_speed, brake=False):
                 moved = True
@@ -87,13 +96,18 @@ class LearnedSearchAgent(ScriptedAgent):
         o = self.obs
         felt = (self.map.w > 0) & self.active
         per_cell = np.bincount(self._cell[felt], minlength=len(self._n_active_cell))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            visited = np.where(self._n_active_cell > 0, per_cell / np.maximum(self._n_active_cell, 1), 1.0)
+        visited = np.where(self._n_active_cell > 0, per_cell / np.maximum(self._n_active_cell, 1), 1.0)
+        gr, gc = GRID
+        h = EGO // 2
+        padded = np.ones((gr + 2 * h, gc + 2 * h))
+        padded[h:h + gr, h:h + gc] = visited.reshape(gr, gc)
+        r, c = self.here()
+        ego = padded[r:r + EGO, c:c + EGO].ravel()
         tgt = o.get("target")
         if tgt is None:
             tgt = np.zeros(len(self.env.label_names), np.float32)
         return np.concatenate([np.asarray(o["touch"], np.float32) / 255.0, o["position"], o["velocity"], o["time"],
-                               tgt, visited]).astype(np.float32)
+                               tgt, ego]).astype(np.float32)
 
 
 class PPOAgent(LearnedSearchAgent):
@@ -134,7 +148,7 @@ class PPOSearchEnv(gym.Env):
         self.agent = LearnedSearchAgent(self.inner)
         self.coverage_bonus = float(coverage_bonus)
         self.observation_space = spaces.Box(-1.0, 1.0, (self.agent.obs_dim,), np.float32)
-        self.action_space = spaces.Discrete(GRID[0] * GRID[1])
+        self.action_space = spaces.Discrete(len(MOVES))
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
