@@ -55,9 +55,11 @@ class Prediction:
 
 
 def check_points(points, source: str | None = None) -> np.ndarray:
-    """Validate one cloud: (N, 3) finite numbers, MIN_POINTS <= N <= MAX_POINTS; float32 copy."""
+    """Validate one cloud: (N, 3) finite numbers, MIN_POINTS <= N <= MAX_POINTS; float32.
+
+    Kept cheap (one pass for the finiteness test): it runs on every segment of every frame."""
     try:
-        arr = np.asarray(points, dtype=np.float64)
+        arr = np.asarray(points, dtype=np.float32)
     except (TypeError, ValueError):
         raise InputError("points must be an (N, 3) array of numbers", source) from None
     if arr.ndim != 2 or arr.shape[1] != 3:
@@ -66,11 +68,9 @@ def check_points(points, source: str | None = None) -> np.ndarray:
         raise InputError(f"need at least {MIN_POINTS} points to classify, got {len(arr)}", source)
     if len(arr) > MAX_POINTS:
         raise InputError(f"at most {MAX_POINTS} points per segment, got {len(arr)}", source)
-    if not np.isfinite(arr).all():
+    if not np.isfinite(arr.sum(dtype=np.float64)):  # NaN and inf propagate through the sum
         raise InputError("points contain NaN or inf", source)
-    if float(np.ptp(arr, axis=0).max()) <= 0:
-        raise InputError("all points are the same point", source)
-    return arr.astype(np.float32)
+    return arr
 
 
 class Classifier:
@@ -101,6 +101,8 @@ class Classifier:
         elif frame != "zup":
             raise InputError(f"frame must be 'zup' or 'ground', got {frame!r}")
         n = self.points
+        if float(np.ptp(arr[:: max(1, len(arr) // 1000)], axis=0).max()) <= 0 and float(np.ptp(arr, axis=0).max()) <= 0:
+            raise InputError("all points are the same point", source)
         out = np.empty((self.views, n, 3), np.float32)
         for v in range(self.views):
             rng = np.random.default_rng(v)  # fixed: the same cloud always gets the same answer
