@@ -299,13 +299,20 @@ def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.
 
     ``points`` (h, w, 3) camera frame, ``valid`` (h, w) readings inside the range.
     """
+    out = np.zeros(valid.shape, dtype=bool)
+    out.ravel()[_dcgd_index(np.ascontiguousarray(points, dtype=np.float32), valid, p)] = True
+    return out
+
+
+def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndarray:
+    """Flat indices (into an (h, w) grid, contiguous points) of the DCGD candidates."""
     h, w = valid.shape
-    rows, cols = np.nonzero(valid)
-    out = np.zeros((h, w), dtype=bool)
-    if rows.size == 0:
-        return out
-    y = points[rows, cols, 1]
-    z = points[rows, cols, 2]
+    flat = np.flatnonzero(valid)
+    if flat.size == 0:
+        return flat
+    pts = np.take(points.reshape(-1, 3), flat, axis=0)
+    cols = flat % w
+    y, z = pts[:, 1], pts[:, 2]
     n_cuts = int(math.floor((p.z_max_m - p.z_min_m) / p.dz_m)) + 1
     cut = np.clip(((z - p.z_min_m) / p.dz_m).astype(np.int64), 0, n_cuts - 1)
     key = cut * w + cols
@@ -317,7 +324,7 @@ def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.
     # one value per occupied (cut, column), in row-major (cut, column) order
     cell = np.flatnonzero(np.isfinite(best))
     if cell.size == 0:
-        return out
+        return flat[:0]
     cy = best[cell].astype(np.float64)
     ccut, ccol = cell // w, cell % w
     # step 3: split into sub-cuts at jumps > h_err, gaps > max_gap or a new cut
@@ -359,10 +366,7 @@ def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.
         alive[ids[convex]] = False
     keep_cell = np.zeros(n_cuts * w, dtype=bool)
     keep_cell[cell[alive[sub]]] = True
-    sel = winner.copy()
-    sel[winner] = keep_cell[keys_w]
-    out[rows[sel], cols[sel]] = True
-    return out
+    return flat[winner][keep_cell[keys_w]]
 
 
 def _decide(points: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams):
@@ -477,7 +481,9 @@ def detect_ground(
     sub_valid = in_range[::s, ::s]
     if method == "dcgd":
         r = max(1, int(params.row_step))
-        cand_pts = sub_pts[::r][dcgd_candidates(sub_pts[::r], sub_valid[::r], params)]
+        grid = np.ascontiguousarray(sub_pts[::r]) if r > 1 else sub_pts
+        idx = _dcgd_index(grid, sub_valid[::r], params)
+        cand_pts = np.take(grid.reshape(-1, 3), idx, axis=0)
         if len(cand_pts) < 3:
             return none_found("DCGD kept no floor candidates")
         plane = _ransac_plane(cand_pts, params, params.ransac_iterations, params.ransac_threshold_m)
@@ -499,9 +505,10 @@ def detect_ground(
     h_sub = sub_pts.reshape(-1, 3) @ plane[:3].astype(np.float32) + np.float32(plane[3])
     with np.errstate(invalid="ignore"):
         g_sub = sub_valid.ravel() & (np.abs(h_sub) < params.fit_band_m)
-    g_sub = g_sub.reshape(sub_valid.shape)
-    if g_sub.sum() >= 3:
-        refined = _lsq_plane(sub_pts[g_sub])
+    g_idx = np.flatnonzero(g_sub)
+    if g_idx.size >= 3:
+        g_idx = g_idx[:: -(-g_idx.size // 20000)]  # 2e4 evenly spread pixels fix a plane
+        refined = _lsq_plane(np.take(sub_pts.reshape(-1, 3), g_idx, axis=0))
         r_pose, r_problems = _check_plane(refined, params)
         if not r_problems:
             plane, est_pose = refined, r_pose
