@@ -150,6 +150,11 @@ class ScriptedAgent:
         fp, lab = float(lm[2]), float(lm[3])
         self.label_thr = (fp + lab) / 2 if lab > fp else 0.5
         self.raised_thr = 0.5 * (float(lm[1]) + max(fp, lab))
+        # A candidate must stand one noise sd above the label threshold, or the finger's sensing
+        # noise on a footprint would send it inspecting every few millimetres.
+        hs = spec.level_heights_mm
+        self.noise_levels = float(e.finger.noise_mm) / ((hs[-1] - hs[0]) / (n - 1)) if e.config.sensing_noise else 0.0
+        self.cand_thr = self.label_thr + self.noise_levels
         self.touch_scale = (n - 1) / TOUCH_MAX
         dd = np.arange(-self.r, self.r + 1)
         self._dr, self._dc = (a.ravel() for a in np.meshgrid(dd, dd, indexing="ij"))
@@ -226,7 +231,7 @@ class ScriptedAgent:
         c0, c1 = max(0, cc - self.r - 1), min(self.cols, cc + self.r + 2)
         w = self.map.w[r0:r1, c0:c1]
         sub = np.where(w > 0, self.map.sum[r0:r1, c0:c1] / np.maximum(w, 1e-12), -1.0)
-        hits = np.argwhere(sub >= self.label_thr)
+        hits = np.argwhere(sub >= self.cand_thr)
         for hr, hc in hits:
             p = (int(hr + r0), int(hc + c0))
             if all(max(abs(p[0] - h[0]), abs(p[1] - h[1])) > self.ident.half + 1 for h in self.handled):
@@ -322,6 +327,9 @@ class ScriptedAgent:
         trusted = m.score <= self.accept and m.second - m.score >= self.margin
         if not trusted:
             return
+        h = self.ident.half + 1
+        if any(max(abs(m.centre[0] - f.centre[0]), abs(m.centre[1] - f.centre[1])) <= h for f in self.found):
+            return  # the same label again (met from another side): already known
         self.found.append(m)
         if self.task == "locate" and m.label == self.target:
             yield from self._goto(*self.centre_mm(*m.centre), self.inspect_speed, watch=False, tol=0.8)
