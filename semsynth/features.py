@@ -145,8 +145,13 @@ def compute_features(
         raise InputError("segment labels must be -1 (none) or 0, 1, 2, ...")
     n_labels = int(full.max()) + 1
     # true counts: labelled pixels with a reading (segment() labels no others)
-    with_reading = np.where(np.isfinite(points_ground[..., 1]).ravel(), full + 1, 0)
-    n_true = _count(with_reading, n_labels + 1)[1:]
+    finite = np.isfinite(points_ground[..., 1])
+    if n_labels + 1 <= 256:  # one masked cv2 histogram (~0.5 ms here, numpy ~1.6 ms)
+        key = (full + 1).astype(np.uint8).reshape(1, -1)
+        hist = cv2.calcHist([key], [0], finite.view(np.uint8).reshape(1, -1), [n_labels + 1], [0, n_labels + 1])
+        n_true = hist.ravel().astype(np.int64)[1:]
+    else:
+        n_true = np.bincount(np.where(finite.ravel(), full + 1, 0), minlength=n_labels + 1)[1:]
     s = max(1, int(t.step))
     pts, counts = _grouped(points_ground[::s, ::s], labels[::s, ::s], n_true.size)
     # a segment too thin to survive the decimation is measured on all its pixels
