@@ -178,6 +178,7 @@ class TactileEnv(gym.Env):
             self._outside_patch = None
         S = int(n_path_samples)
         self._fracs = (np.arange(S) + 1.0) / S  # path points, ending at the new position
+        self._fracs_list = [float(f) for f in self._fracs]
         self._S = S
         lv = spec.n_levels - 1
         # uint8 value for a sum of S levels: round(sum / S * 250 / (n_levels - 1))
@@ -188,6 +189,8 @@ class TactileEnv(gym.Env):
         step_mm = (hs[-1] - hs[0]) / lv
         self._noise_sd = (float(self.finger.noise_mm) / step_mm * (TOUCH_MAX / lv)) if sensing_noise else 0.0
         self._touch_scale_sum = TOUCH_MAX / lv / S
+        self._noise_buf = np.zeros((0, self.k * self.k))
+        self._noise_i = 0
         self._levels_pad = np.zeros(self._hp * self._wp, dtype=np.intp)
         self._moving_pad = np.zeros(self._hp * self._wp, dtype=bool)
 
@@ -295,6 +298,7 @@ class TactileEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         rng = self.np_random
+        self._noise_buf = self._noise_buf[:0]  # noise is drawn afresh from the (re)seeded rng
         self.scene = self._new_scene(rng)
         self._t = 0.0
         self._step_i = 0
@@ -398,21 +402,31 @@ class TactileEnv(gym.Env):
         return np.array([vx, vy, a2], np.float32)
 
     def _path_indices(self, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
-        """Flat pad indices (S, k*k) of the patch at each path point of this step."""
-        f = self._fracs
-        xs = x0 + (x1 - x0) * f
-        ys = y0 + (y1 - y0) * f
+        """Flat pad indices (S, k*k) of the patch at each path point of this step.
+
+        Plain Python for the S path points (S is small: numpy's per-call cost would dominate),
+        one numpy call for the patch offsets."""
+        inv, wp, o = self._inv_p, self._wp, self._pad - self._r
+        dx, dy = x1 - x0, y1 - y0
         # patch top-left pin = centre pin (floor(x / pitch)) - r; the pad absorbs the edges
-        c0 = np.floor(xs * self._inv_p).astype(np.intp)
-        r0 = np.floor(ys * self._inv_p).astype(np.intp)
-        base = (r0 + (self._pad - self._r)) * self._wp + (c0 + (self._pad - self._r))
-        return base[:, None] + self._offs
+        bases = [(math.floor((y0 + dy * f) * inv) + o) * wp + math.floor((x0 + dx * f) * inv) + o
+                 for f in self._fracs_list]
+        return np.add.outer(bases, self._offs)
 
     def _feel(self, idx: np.ndarray) -> None:
         s = self._levels_pad[idx].sum(axis=0)
         if self._noise_sd > 0.0:
-            noisy = s * self._touch_scale_sum + self.np_random.normal(0.0, self._noise_sd, s.shape)
-            touch = np.clip(np.rint(noisy), 0, TOUCH_MAX).astype(np.uint8)
+            noisy = s * self._touch_scale_sum
+            i = self._noise_i
+            if i >= len(self._noise_buf):  # draw noise for many steps at once: one rng call per 512 steps
+                self._noise_buf = self.np_random.normal(0.0, self._noise_sd, (512, s.shape[0]))
+                i = 0
+            noisy += self._noise_buf[i]
+            self._noise_i = i + 1
+            np.rint(noisy, out=noisy)
+            np.maximum(noisy, 0.0, out=noisy)
+            np.minimum(noisy, TOUCH_MAX, out=noisy)
+            touch = noisy.astype(np.uint8)
         else:
             touch = self._touch_lut[s]
         if self._outside_patch is not None:
