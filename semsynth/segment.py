@@ -168,6 +168,12 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
     # per pixel: its block's label; in the few blocks whose points spread wider than
     # pixel_eps (a block across a depth edge), only the pixels near the block mean keep it
     lab = cv2.resize(block_label, (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
+    # exact pixel counts per kept segment: the blocks' occupied counts, less the pixels
+    # the depth-edge refinement below drops (no pass over the frame for it)
+    k = int(keep.size)
+    counts = np.zeros(k, dtype=np.int64)
+    kept = block_label[has] >= 0
+    np.add.at(counts, block_label[has][kept], px[kept])
     # spread from the forward coordinate alone (E[z^2] - E[z]^2): a depth edge changes it
     # most, and one channel costs a third of three
     zz = pp[..., 2]
@@ -181,14 +187,16 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
         cc = np.broadcast_to(bj[:, None, None] * b + off[None, None, :], (bi.size, b, b)).ravel()
         centre = np.repeat(rep[bi, bj], b * b, axis=0)
         d2 = ((pp[rr, cc] - centre) ** 2).sum(axis=1)
-        far = d2 >= np.float32(p.pixel_eps_m ** 2)
+        far = (d2 >= np.float32(p.pixel_eps_m ** 2)) & (oo[rr, cc] > 0)
+        gone = lab[rr[far], cc[far]]
+        gone = gone[gone >= 0]
+        if gone.size:
+            counts -= np.bincount(gone, minlength=k)[:k]
         lab[rr[far], cc[far]] = -1
     lab = lab[:h, :w]
     np.copyto(lab, np.int32(-1), where=~occ)
-    # block sizes were estimates and edge pixels were dropped: renumber by the exact
-    # pixel counts if that changes the order or empties (or shrinks away) a segment
-    k = int(keep.size)
-    counts = np.bincount(lab.ravel() + 1, minlength=k + 1)[1:]
+    # block sizes decided the order and the minimum; renumber by the exact counts if
+    # the dropped edge pixels change either
     if k and ((counts < max(1, p.min_pixels)).any() or (np.diff(counts) > 0).any()):
         order = np.argsort(-counts, kind="stable")
         order = order[counts[order] >= max(1, p.min_pixels)]

@@ -82,6 +82,9 @@ def test_dbscan_and_fast_agree_on_sim_rooms(seed, pose):
     fast = segment.segment(pg, g.occupied(), method="fast")
     db = segment.segment(pg, g.occupied(), method="dbscan")
     assert fast.method == "fast" and db.method == "dbscan"
+    sizes = np.bincount(fast.labels.ravel() + 1)[1:]
+    assert sizes.size == fast.n_segments and (np.diff(sizes) <= 0).all()
+    assert (sizes >= segment.SegmentParams().min_pixels).all()
     agree = segment.agreement(db.labels, fast.labels)
     # where both label a pixel they group it alike, and every DBSCAN segment has its
     # match in the fast segmentation. Plain ARI is lower on some frames: DBSCAN leaves a
