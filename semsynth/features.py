@@ -91,13 +91,14 @@ def size_class(value: float, bounds: tuple[float, float]) -> int:
     return int(value >= bounds[0]) + int(value >= bounds[1])
 
 
-def footprint(x: np.ndarray, z: np.ndarray, cell_m: float = 0.01) -> tuple[np.ndarray, float]:
+def footprint(x: np.ndarray, z: np.ndarray, cell_m: float = 0.005) -> tuple[np.ndarray, float]:
     """Convex hull (M, 2) [x, z] of floor-plane points and its area (0 for degenerate sets).
 
     Exact hulls of 10^5 points cost ~15 ms (cv2, measured here), so the points are first
     binned on a ``cell_m`` grid and only the leftmost and rightmost cell of every grid row
-    enter the hull: every hull vertex lies within one cell (10 mm, the authors' voxel) of
-    a true one. Vertices are cell centres.
+    enter the hull, as cell centres: every vertex lies within one cell (5 mm, half the
+    authors' voxel) of a true one, the area within about perimeter x cell / 2 (~2 % for
+    a chair). Up to 1,000 points take the exact hull.
     """
     x = np.asarray(x, dtype=np.float32)
     z = np.asarray(z, dtype=np.float32)
@@ -108,7 +109,9 @@ def footprint(x: np.ndarray, z: np.ndarray, cell_m: float = 0.01) -> tuple[np.nd
     cx = ((x - x0) * inv).astype(np.int32)
     cz = ((z - z0) * inv).astype(np.int32)
     nx, nz = int(cx.max()) + 1, int(cz.max()) + 1
-    if nx * nz > 4_000_000:  # a huge sparse footprint (stray points): plain hull
+    if x.size <= 1000 or nx * nz > 4_000_000:
+        # few points (cv2's hull of 500 points: 9 us, the grid: 50 us), or a huge sparse
+        # footprint of stray points: the plain hull
         cand = np.stack([x, z], axis=1)
     else:
         grid = np.zeros(nz * nx, dtype=np.uint8)

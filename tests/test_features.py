@@ -51,8 +51,8 @@ def test_values_on_a_box():
     assert f.height_m == pytest.approx(np.percentile(box[:, 1], 90), abs=1e-6)
     assert f.min_y_m == pytest.approx(0.0, abs=1e-6)
     assert np.allclose(f.centroid_m, box.astype(np.float64).mean(axis=0), atol=1e-5)
-    # 0.4 x 0.5 m footprint; the 10 mm grid puts vertices at cell centres (< 1 cell off)
-    assert f.area_m2 == pytest.approx(0.2, abs=0.015)
+    # 0.4 x 0.5 m footprint; the 5 mm grid puts vertices at cell centres (< 1 cell off)
+    assert f.area_m2 == pytest.approx(0.2, abs=0.01)
     assert f.footprint_m.shape[1] == 2 and len(f.footprint_m) >= 4
     assert f.footprint_m[:, 0].min() == pytest.approx(0.2, abs=0.01)
     assert f.footprint_m[:, 0].max() == pytest.approx(0.6, abs=0.01)
@@ -91,7 +91,7 @@ def test_decimated_measurement_matches_full_resolution():
         assert a.n_points == b.n_points == (seg.labels == a.id).sum()
         assert abs(a.height_m - b.height_m) < 0.01
         assert np.abs(a.centroid_m - b.centroid_m).max() < 0.01
-        assert abs(a.area_m2 - b.area_m2) <= 0.03 * a.area_m2 + 0.002
+        assert abs(a.area_m2 - b.area_m2) <= 0.05 * a.area_m2 + 0.002
         assert (a.height_class, a.area_class) == (b.height_class, b.area_class) or abs(a.area_m2 - 0.4) < 0.02
     # a segment too thin for the grid (one pixel wide) is measured on all its pixels
     labels = np.full(seg.labels.shape, -1, np.int32)
