@@ -147,13 +147,18 @@ def compute_features(
     if full.min() < -1:
         raise InputError("segment labels must be -1 (none) or 0, 1, 2, ...")
     n_labels = int(full.max()) + 1
-    # true counts: labelled pixels with a reading (segment() labels no others)
-    finite = np.isfinite(points_ground[..., 1])
-    if n_labels + 1 <= 256:  # one masked cv2 histogram (~0.5 ms here, numpy ~1.6 ms)
+    # true counts: labelled pixels with a reading (segment() labels no others and
+    # counted them already)
+    sizes = getattr(segmentation, "sizes", None)
+    if sizes is not None and len(sizes) == n_labels:
+        n_true = np.asarray(sizes, dtype=np.int64)
+    elif n_labels + 1 <= 256:  # one masked cv2 histogram (~0.5 ms here, numpy ~1.6 ms)
+        finite = np.isfinite(points_ground[..., 1])
         key = (full + 1).astype(np.uint8).reshape(1, -1)
         hist = cv2.calcHist([key], [0], finite.view(np.uint8).reshape(1, -1), [n_labels + 1], [0, n_labels + 1])
         n_true = hist.ravel().astype(np.int64)[1:]
     else:
+        finite = np.isfinite(points_ground[..., 1])
         n_true = np.bincount(np.where(finite.ravel(), full + 1, 0), minlength=n_labels + 1)[1:]
     s = max(1, int(t.step))
     pts, counts = _grouped(points_ground[::s, ::s], labels[::s, ::s], n_true.size)
@@ -187,7 +192,9 @@ def compute_features(
             id=int(k), n_points=int(n_true[k]), height_m=height, min_y_m=float(min_y[j]), area_m2=area,
             footprint_m=hull, centroid_m=cent[j],
             height_class=size_class(height, t.height_m), area_class=size_class(area, t.area_m2),
-            points=pts[a:b:step].copy(),
+            # a view into this call's own array (nothing else holds it), copied only
+            # when strided
+            points=pts[a:b] if step == 1 else pts[a:b:step].copy(),
         ))
     return out
 

@@ -65,6 +65,9 @@ class Segmentation:
     labels: np.ndarray
     method: str
     n_segments: int
+    # pixels per segment (n_segments,), when the maker counted them (segment() does);
+    # features use it for the true point counts without another pass over the frame
+    sizes: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -91,12 +94,12 @@ def _check(points_ground: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     return occupied & np.isfinite(points_ground[..., 1])
 
 
-def _relabel(labels: np.ndarray, min_pixels: int) -> tuple[np.ndarray, int]:
+def _relabel(labels: np.ndarray, min_pixels: int) -> tuple[np.ndarray, int, np.ndarray]:
     """Renumber labels 0..K-1 by decreasing size, dropping segments under min_pixels."""
     flat = labels.ravel()
     valid = flat >= 0
     if not valid.any():
-        return np.full(labels.shape, -1, dtype=np.int32), 0
+        return np.full(labels.shape, -1, dtype=np.int32), 0, np.zeros(0, dtype=np.int64)
     counts = np.bincount(flat[valid])
     order = np.argsort(-counts, kind="stable")
     keep = order[counts[order] >= max(1, min_pixels)]
@@ -104,11 +107,11 @@ def _relabel(labels: np.ndarray, min_pixels: int) -> tuple[np.ndarray, int]:
     lut[keep] = np.arange(keep.size, dtype=np.int32)
     out = np.full(flat.shape, -1, dtype=np.int32)
     out[valid] = lut[flat[valid]]
-    return out.reshape(labels.shape), int(keep.size)
+    return out.reshape(labels.shape), int(keep.size), counts[keep].astype(np.int64)
 
 
-def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.ndarray, int]:
-    """Labels (H, W) int32 0..K-1 by decreasing size (-1 none) and K."""
+def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.ndarray, int, np.ndarray]:
+    """Labels (H, W) int32 0..K-1 by decreasing size (-1 none), K and the sizes."""
     h, w = occ.shape
     b = max(1, int(p.block))
     hb, wb = -(-h // b), -(-w // b)
@@ -123,7 +126,7 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
     has = frac > 0
     n = int(has.sum())
     if n == 0:
-        return np.full((h, w), -1, dtype=np.int32), 0
+        return np.full((h, w), -1, dtype=np.int32), 0, np.zeros(0, dtype=np.int64)
     rep = np.full((hb, wb, 3), np.nan, dtype=np.float32)
     rep[has] = mean_p[has] / frac[has][:, None]
     # expected spacing of neighbouring blocks on a surface: block * range / focal; the
@@ -204,7 +207,8 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
         lut[order + 1] = np.arange(order.size, dtype=np.int32)
         lab = lut[lab + 1]
         k = int(order.size)
-    return lab, k
+        counts = counts[order]
+    return lab, k, counts
 
 
 def _dbscan(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> np.ndarray:
@@ -243,11 +247,11 @@ def segment(
     occ = _check(points_ground, occupied)
     pts = points_ground.astype(np.float32, copy=False)
     if method == "fast":
-        labels, k = _fast(pts, occ, params)
+        labels, k, sizes = _fast(pts, occ, params)
     else:
         raw = _dbscan(pts, occ, params)
-        labels, k = _relabel(raw, 1)
-    return Segmentation(labels=labels, method=method, n_segments=k)
+        labels, k, sizes = _relabel(raw, 1)
+    return Segmentation(labels=labels, method=method, n_segments=k, sizes=sizes)
 
 
 def _contingency(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -89,6 +89,10 @@ def test_decimated_measurement_matches_full_resolution():
     assert [f.id for f in full] == [f.id for f in fast] and len(full) >= 3
     for a, b in zip(full, fast, strict=True):
         assert a.n_points == b.n_points == (seg.labels == a.id).sum()
+    # the counts segment() hands over are the ones a histogram gives
+    bare = features.compute_features(pg, Segmentation(seg.labels, "fast", seg.n_segments))
+    assert [f.n_points for f in bare] == [f.n_points for f in fast]
+    for a, b in zip(full, fast, strict=True):
         assert abs(a.height_m - b.height_m) < 0.01
         assert np.abs(a.centroid_m - b.centroid_m).max() < 0.01
         assert abs(a.area_m2 - b.area_m2) <= 0.05 * a.area_m2 + 0.002
