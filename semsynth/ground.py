@@ -19,9 +19,15 @@ DCGD (Zatout et al. 2019, the seed paper's ground detector), vectorised:
    "convex") is an object standing on the floor and is removed; the removal is
    repeated so that stacked bumps (a box on a box) go too. What is left ("concave")
    is the ground candidate set;
-5. a least-squares plane through the candidates (after a small RANSAC that discards
-   the few candidates that were no floor, e.g. a cut where no floor row fell) gives
+5. a small RANSAC over the candidates (normals within 60 deg of the camera's up axis,
+   points far below a hypothesis counting against it) fixes the floor's orientation;
+   among the planes parallel to it the level with the best support at a plausible
+   camera height (0.5-2.5 m) is the floor (a large table top, a bathtub's bottom or a
+   pit's bottom share the orientation); a least-squares fit on the pixels near it gives
    camera height, pitch and roll (:meth:`semsynth.camera.Pose.from_floor_plane`).
+
+The RANSAC baseline runs step 5 on all points instead of the DCGD candidates, with its
+hypotheses drawn from the bottom quarter of the image.
 
 The authors' code loops over cuts and columns in Python (~950 ms per frame, measured
 on this project's real frame); here the cuts run on a decimated grid (every
@@ -29,7 +35,14 @@ on this project's real frame); here the cuts run on a decimated grid (every
 then decided by the fitted plane.
 
 A known pose (an IMU's pitch and roll plus the wearer's camera height) skips the
-estimation: its floor plane is used as it is and ``estimated`` is False.
+estimation: its floor plane is used as it is and ``estimated`` is False. A pose whose
+height is NaN (pitch and roll known) gets only its height estimated. When no floor is
+found the result has no pose and no plane; the rejected estimate is named in the
+warning.
+
+Known limit (measured on 60 random sim frames: 2 cases): a box top filling most of the
+lower image with little floor beside it can win over the floor, since from one frame
+it is a large horizontal plane at a plausible camera height.
 """
 
 from __future__ import annotations
@@ -133,7 +146,8 @@ class DCGDParams(_CommonParams):
 
 @dataclass(frozen=True)
 class RansacParams(_CommonParams):
-    """RANSAC plane baseline: the largest plane whose normal points roughly up."""
+    """RANSAC plane baseline: the best-supported plane whose normal points roughly up
+    (same scoring and level search as DCGD's fit, on all points)."""
 
     ransac_iterations: int = 200  # more hypotheses than DCGD's fit: all points compete
     ransac_threshold_m: float = 0.02  # inlier distance (m), as in Open3D's segment_plane examples
