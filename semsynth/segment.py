@@ -45,8 +45,9 @@ class SegmentParams:
     # Kinect v1's 582.6 px (camera.KINECT1). Only scales a tolerance.
     focal_px: float = 582.6
     # Link blocks two apart across one empty block (Kinect dropouts, thin gaps). Measured
-    # here on 40 sim frames: recall 0.961 without, 0.971 with; diagonal links and links
-    # 3-6 blocks long changed nothing more (and cost 30 %).
+    # here: the real frame (21 % dropouts) gives 16 segments with, 18 without; the sim
+    # frames (few dropouts) the same recall either way. Diagonal links and links 3-6
+    # blocks long changed recall on 40 sim frames by at most one object.
     bridge: bool = True
     # a pixel keeps its block's label when within this distance of the block mean (m):
     # a block holds points at most ~block * 7 mm apart on a surface at 4 m, so 0.1 m
