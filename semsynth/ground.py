@@ -40,9 +40,10 @@ height is NaN (pitch and roll known) gets only its height estimated. When no flo
 found the result has no pose and no plane; the rejected estimate is named in the
 warning.
 
-Known limit (measured on 60 random sim frames: 2 cases): a box top filling most of the
+Known limit (measured on 60 random sim frames: 4 cases): a box top filling most of the
 lower image with little floor beside it can win over the floor, since from one frame
-it is a large horizontal plane at a plausible camera height.
+it is a large horizontal plane at a plausible camera height; the floor beside it then
+shows as a drop (a false alarm, never a missed drop: see below_weight).
 """
 
 from __future__ import annotations
@@ -100,11 +101,13 @@ class _CommonParams:
     ransac_max_points: int = 2000
     # Hypotheses (and parallel levels) lose below_weight per point lying more than
     # below_m under them: a wall or a table top taken for the floor has the floor below
-    # it, a real floor only holes. Measured here on 60 random sim frames: weight 0.25 /
-    # 1 / 2 leave 4 / 2 / 2 frames with a large box top taken for the floor; the level
-    # camera over a pit (tests) stays right up to 1.
+    # it, a real floor only holes. No weight settles both hard cases, so the safe one
+    # wins: with weight 1 a level camera over a 0.3 m pit took the pit bottom for the
+    # floor (the drop-off vanishes: dangerous); with 0.25 the pit is right and 4 of 60
+    # random sim frames take a large low box top for the floor (the floor around it
+    # shows as a drop: a false alarm), against 2 of 60 with weight 1.
     below_m: float = 0.15
-    below_weight: float = 1.0
+    below_weight: float = 0.25
     # A floor level must hold peak_ratio times the points of the levels peak_offset_m
     # above and below it (a wall seen at a known tilt spreads evenly over all levels).
     peak_offset_m: float = 0.10

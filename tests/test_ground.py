@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from semsynth import ground
 from semsynth.camera import Camera, Pose
 from semsynth.errors import InputError
-from semsynth.sim import make_scene, render
+from semsynth.sim import SceneObject, SceneSpec, make_scene, render
+from semsynth.sim import primitives as prim
 
 CAM = Camera.preset("kinect1")
 # level, pitched, steeply pitched and rolled: the range the brief asks for
@@ -111,18 +112,25 @@ def test_drop_off_is_reported_as_holes(kind, pose):
     assert ground_iou(fr, res) >= 0.9
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_level_camera_over_a_pit_keeps_the_upper_floor(seed):
-    # a level camera at 0.9 m sees the floor only beyond ~2.2 m, where the pit is: the
-    # pit bottom is a large plane too. Measured here: a strong "points below" penalty in
-    # the plane score took it for the floor.
-    fr = frame("hole", seed, POSES[0], False)
+def built_scene(floor, objects=()):
+    return SceneSpec(objects=[SceneObject(m, k) for m, k in objects], floor=floor)
+
+
+@pytest.mark.parametrize("depth_m", [0.3, 0.8])
+def test_level_camera_over_a_pit_keeps_the_upper_floor(depth_m):
+    # a level camera at 0.9 m sees the floor only beyond ~2.2 m, where a 2 x 1.3 m pit
+    # opens: its bottom is a large plane too. Measured here: with below_weight 1 the
+    # 0.3 m deep pit's bottom was taken for the floor (see RansacParams/_CommonParams).
+    hole = (-1.0, 1.0, 2.2, 3.5)
+    scene = built_scene(prim.floor_with_hole((-6, 6, -1, 10), hole) + prim.pit(hole, depth_m))
+    fr = render(scene, CAM, POSES[0], noise=True, seed=1)
     res = ground.detect_ground(CAM.backproject(fr.depth), CAM)
     assert abs(res.pose.height_m - 0.9) < 0.02
     with np.errstate(invalid="ignore"):
         deep = fr.hole_mask & res.in_range & (fr.points_ground[..., 1] < -0.15)
     assert deep.sum() > 5000
     assert (res.hole_mask & deep).sum() >= 0.9 * deep.sum()
+    assert ground_iou(fr, res) >= 0.9
 
 
 @pytest.mark.parametrize("method", ["dcgd", "ransac"])
