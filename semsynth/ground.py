@@ -43,7 +43,7 @@ warning.
 Known limit (measured on 60 random sim frames: 4 cases): a box top filling most of the
 lower image with little floor beside it can win over the floor, since from one frame
 it is a large horizontal plane at a plausible camera height; the floor beside it then
-shows as a drop (a false alarm, never a missed drop: see below_weight).
+shows as a drop (a false alarm rather than a missed drop: see below_weight).
 """
 
 from __future__ import annotations
