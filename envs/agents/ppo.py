@@ -80,6 +80,9 @@ class LearnedSearchAgent(ScriptedAgent):
         self._waypoint = ((c + 0.5) * self.W / gc, (r + 0.5) * self.D / gr)
 
     def _main(self):
+        if self.task == "identify":  # the finger starts on the label: nothing to search for
+            yield from super()._main()
+            return
         while True:
             yield NEED_POLICY  # the policy picks the next move (choose)
             moved = False
