@@ -6,8 +6,9 @@ per finger costs a Python call per step; here N fingers step in a handful of num
 
 Same model as :class:`envs.core.TactileEnv`: the same pymunk semantics
 (:func:`envs.finger_body.integrate_numpy`, tested equal to the pymunk body), the same
-path-sampled percept and uint8 encoding (tested equal to the env's ``touch``), each finger on
-its own scene (frame) or all on one. Static frames only: no refresh, no tasks, no rewards.
+path-sampled percept and uint8 encoding (tested equal to the env's ``touch``), the finger
+model's sensing noise (``sensing_noise``, as in the env; its random stream differs), each finger
+on its own scene (frame) or all on one. Static frames only: no refresh, no tasks, no rewards.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ class BatchedFingers:
 
     def __init__(self, frames: np.ndarray, n_fingers: int, device: str | DeviceSpec = "basisr",
                  finger=None, dynamics: FingerDynamics | None = None, n_path_samples: int = 4,
-                 scene_of: np.ndarray | None = None):
+                 scene_of: np.ndarray | None = None, sensing_noise: bool = True, seed: int | None = None):
         self.spec = load_device(device)
         self.finger = _load_finger(finger)
         self.dyn = dynamics or FingerDynamics()
@@ -67,12 +68,18 @@ class BatchedFingers:
         self._lut = np.round(np.arange(S * lv + 1) / S * (TOUCH_MAX / lv)).astype(np.uint8)
         self.width, self.depth = spec.width_mm, spec.depth_mm
         self._inv_p = 1.0 / spec.pitch_mm
+        hs = spec.level_heights_mm
+        step_mm = (hs[-1] - hs[0]) / lv
+        self._noise_sd = float(self.finger.noise_mm) / step_mm * (TOUCH_MAX / lv) if sensing_noise else 0.0
+        self._scale_sum = TOUCH_MAX / lv / S
+        self._rng = np.random.default_rng(seed)
         self.pos = np.zeros((self.n, 2))
         self.vel = np.zeros((self.n, 2))
         self._vmax = self.dyn.max_speed_mm_s
 
     def reset(self, seed: int | None = None, pos_mm: np.ndarray | None = None) -> np.ndarray:
-        rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(seed) if seed is not None else self._rng
+        self._rng = rng  # start positions and sensing noise from one stream
         if pos_mm is None:
             pos_mm = rng.uniform((0, 0), (self.width, self.depth), size=(self.n, 2))
         self.pos[:] = pos_mm
@@ -94,7 +101,14 @@ class BatchedFingers:
         base = (cr[..., 1] + off) * self._wp + (cr[..., 0] + off) + self._scene_base[:, None]
         idx = base[..., None] + self._offs  # (N, S, k*k)
         s = self._levels[idx].sum(axis=1)
-        touch = self._lut[s]
+        if self._noise_sd > 0.0:
+            noisy = s * self._scale_sum
+            noisy += self._rng.standard_normal(noisy.shape, dtype=np.float32) * self._noise_sd
+            np.rint(noisy, out=noisy)
+            np.clip(noisy, 0, TOUCH_MAX, out=noisy)
+            touch = noisy.astype(np.uint8)
+        else:
+            touch = self._lut[s]
         if self._outside.any():
             touch[:, self._outside] = 0
         return touch

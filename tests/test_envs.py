@@ -347,7 +347,7 @@ def test_batched_fingers_match_the_env():
 
     env = gym.make("SemSynth/TactileExplore-v0", sensing_noise=False).unwrapped
     env.reset(seed=11)
-    bf = BatchedFingers(env.scene.frame, 3)
+    bf = BatchedFingers(env.scene.frame, 3, sensing_noise=False)
     bf.reset(pos_mm=np.array([[env.body.x, env.body.y]] * 3))
     rng = np.random.default_rng(0)
     for _ in range(60):
@@ -398,3 +398,18 @@ def test_sensing_noise_follows_the_finger_model():
     # sd 0.2 mm on 0.5 mm level steps = 0.4 level = 20 touch units (less where clipped at 0)
     assert 12 < spread(0.2) < 24
     assert spread(0.4) > 1.6 * spread(0.2)
+
+
+def test_batched_sensing_noise_is_seeded():
+    from envs.batched import BatchedFingers
+
+    frame = np.where(load_device("basisr").active_mask(), 2, -1).astype(np.int8)
+    a = BatchedFingers(frame, 64)
+    b = BatchedFingers(frame, 64)
+    ta, tb = a.reset(seed=3), b.reset(seed=3)
+    np.testing.assert_array_equal(ta, tb)
+    cmd = np.full((64, 2), 0.2)
+    ta, tb = a.step(cmd), b.step(cmd)
+    np.testing.assert_array_equal(ta, tb)
+    inside = ta[(a.pos[:, 0] > 20) & (a.pos[:, 0] < 230) & (a.pos[:, 1] > 20) & (a.pos[:, 1] < 60)]
+    assert 80 < inside.mean() < 120 and inside.std() > 5  # level 2 = 100, blurred by noise
