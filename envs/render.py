@@ -36,9 +36,14 @@ class Renderer:
         self.window = None
         self.clock = None
         if human:
-            pygame.init()
-            pygame.display.init()
-            self.window = pygame.display.set_mode(self.size)
+            try:
+                pygame.display.init()
+                self.window = pygame.display.set_mode(self.size)
+            except pygame.error as exc:
+                from semsynth.errors import InputError
+
+                raise InputError(f"render_mode 'human' needs a display ({exc}); use 'rgb_array' "
+                                 "or set SDL_VIDEODRIVER=dummy") from None
             pygame.display.set_caption(f"SemSynth {env.task_name} on {spec.name}")
             self.clock = pygame.time.Clock()
         self.surface = pygame.Surface(self.size)
