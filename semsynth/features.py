@@ -161,7 +161,7 @@ def compute_features(
         finite = np.isfinite(points_ground[..., 1])
         n_true = np.bincount(np.where(finite.ravel(), full + 1, 0), minlength=n_labels + 1)[1:]
     s = max(1, int(t.step))
-    pts, counts = _grouped(points_ground[::s, ::s], labels[::s, ::s], n_true.size)
+    pts, counts = _grouped(np.ascontiguousarray(points_ground), labels, n_true.size, s)
     # a segment too thin to survive the decimation is measured on all its pixels
     small = np.flatnonzero((n_true > 0) & (counts < t.min_sampled))
     if s > 1 and small.size:
@@ -208,10 +208,12 @@ def _count(keys: np.ndarray, n: int) -> np.ndarray:
     return np.bincount(keys, minlength=n)
 
 
-def _grouped(points: np.ndarray, labels: np.ndarray, n_labels: int) -> tuple[np.ndarray, np.ndarray]:
-    """Points with a reading and a label, grouped by label, and the count per label."""
-    key = labels.ravel() + 1  # 0 = unlabelled, sorts first
-    pts_all = points.reshape(-1, 3)
+def _grouped(points: np.ndarray, labels: np.ndarray, n_labels: int, step: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Points with a reading and a label on every step-th row and column, grouped by
+    label, and the count per label."""
+    lab = labels[::step, ::step]
+    wd = lab.shape[1]
+    key = lab.ravel() + 1  # 0 = unlabelled, sorts first
     # numpy's stable sort is a radix sort for 8- and 16-bit keys (0.9 / 1.9 ms for a
     # 640 x 480 frame here, against ~10 ms for int32)
     if n_labels + 1 <= 256:
@@ -220,7 +222,9 @@ def _grouped(points: np.ndarray, labels: np.ndarray, n_labels: int) -> tuple[np.
         key = key.astype(np.int16)
     counts = _count(key, n_labels + 1)
     idx = np.argsort(key, kind="stable")[counts[0]:]
-    pts = np.take(pts_all, idx, axis=0).astype(np.float32, copy=False)  # 7x faster than [idx]
+    if step > 1:  # indices into the full frame: no copy of the strided grid
+        idx = (idx // wd) * (step * labels.shape[1]) + (idx % wd) * step
+    pts = np.take(points.reshape(-1, 3), idx, axis=0).astype(np.float32, copy=False)  # 7x faster than [idx]
     counts = counts[1:]
     good = np.isfinite(pts[:, 1])
     if not good.all():  # labelled pixels without a reading (segment() never makes them)
