@@ -120,6 +120,16 @@ class _CommonParams:
     # pitch trade off): bands of 0.03 / 0.04 / 0.05 m give DCGD heights of 0.84 / 0.86 /
     # 0.87 m against the 0.89 m of the data's README; sim frames stay within 5 mm.
     fit_band_m: float = 0.05
+    # Drop ground pixels on rising surfaces (see _drop_vertical): compare with the pixel
+    # vertical_rows up; a vertical face rises rows * z / fy, vertical_frac of that counts,
+    # and the rise must beat vertical_noise_k sigma of two floor pixels' height noise.
+    # Measured here (level camera, sim rooms): ground IoU 0.92 without, 0.94-0.95 with
+    # noise factor 4; 2.5 gives 0.97 but the real frame's floor is noisier than the
+    # sim's model and lost 19 % of its pixels (3 % at 4, part of it the wall's base).
+    # 0 rows disables the check.
+    vertical_rows: int = 4
+    vertical_frac: float = 0.7
+    vertical_noise_k: float = 4.0
     seed: int = 0
 
 
@@ -411,6 +421,30 @@ def _decide(points: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, 
     return height, ground, hole
 
 
+def _drop_vertical(ground: np.ndarray, height: np.ndarray, points: np.ndarray, d: float, fy: float,
+                   p: _CommonParams) -> None:
+    """Un-mark ground pixels on a rising surface: the bottom centimetres of an object.
+
+    On the floor the pixel k rows up lies at the same height; on an object's face it is
+    about k z / fy higher. A pixel whose k-th neighbour up is higher by more than
+    z * max(vertical_frac k / fy, vertical_noise_k sqrt(2) c d) (most of the rise of a
+    vertical face, or well above the height noise of two floor pixels) and that itself
+    lies half a rise step above the plane is not floor; the second test keeps the floor
+    pixels right under an object's edge.
+    """
+    k = int(p.vertical_rows)
+    if k <= 0 or ground.shape[0] <= k:
+        return
+    t0 = np.float32(max(p.vertical_frac * k / fy, p.vertical_noise_k * math.sqrt(2.0) * p.sigma_coeff * abs(d)))
+    t1 = np.float32(p.vertical_frac * k / fy / 2)
+    with np.errstate(invalid="ignore"):
+        z = points[k:, :, 2]
+        lower = height[k:]
+        # rising, and itself above the floor (not the floor pixel right under an object)
+        rise = ((height[:-k] - lower) > z * t0) & (lower > z * t1)
+    ground[k:] &= ~rise
+
+
 def _check_plane(plane: np.ndarray, p: _CommonParams) -> tuple[Pose, list[str]]:
     pose = Pose.from_floor_plane(plane)
     problems = []
@@ -473,6 +507,7 @@ def detect_ground(
         pose = Pose(level, pose.pitch_deg, pose.roll_deg)
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
         height, ground, hole = _decide(pts, in_range, plane, params)
+        _drop_vertical(ground, height, pts, float(plane[3]), camera.fy, params)
         found = int(ground.sum()) >= params.min_ground_pixels
         if not found:
             warnings.append("no ground found: too few pixels on the floor level at the given pitch and roll")
@@ -481,6 +516,7 @@ def detect_ground(
     if pose is not None:
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
         height, ground, hole = _decide(pts, in_range, plane, params)
+        _drop_vertical(ground, height, pts, float(plane[3]), camera.fy, params)
         n = int(ground.sum())
         if n < params.min_ground_pixels:
             warnings.append(
@@ -530,6 +566,7 @@ def detect_ground(
         if not r_problems:
             plane, est_pose = refined, r_pose
     height, ground, hole = _decide(pts, in_range, plane, params)
+    _drop_vertical(ground, height, pts, float(plane[3]), camera.fy, params)
     n = int(ground.sum())
     if n < params.min_ground_pixels:
         return none_found(f"only {n} pixels on the best floor plane (need {params.min_ground_pixels})")
