@@ -437,6 +437,17 @@ def _drop_vertical(ground: np.ndarray, height: np.ndarray, points: np.ndarray, d
         return
     t0 = np.float32(max(p.vertical_frac * k / fy, p.vertical_noise_k * math.sqrt(2.0) * p.sigma_coeff * abs(d)))
     t1 = np.float32(p.vertical_frac * k / fy / 2)
+    w = ground.shape[1]
+    flat = np.flatnonzero(ground[k:])  # candidates only: usually a small part of the frame
+    if flat.size < ground.size // 4:
+        flat += k * w
+        hf = height.ravel()
+        lower, upper = hf[flat], hf[flat - k * w]
+        z = points.reshape(-1, 3)[flat, 2]
+        with np.errstate(invalid="ignore"):
+            rise = ((upper - lower) > z * t0) & (lower > z * t1)
+        ground.ravel()[flat[rise]] = False
+        return
     with np.errstate(invalid="ignore"):
         z = points[k:, :, 2]
         lower = height[k:]
