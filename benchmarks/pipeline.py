@@ -86,11 +86,14 @@ def main() -> int:
         Pipeline(segmentation="fast", classifier=None),
         Pipeline(segmentation="dbscan", classifier=None),
     )
-    ari = []
+    ari, ari_both, miou = [], [], []
     for _, depth in data:
         a, b = fast.run(depth).segmentation, slow.run(depth).segmentation
         if a is not None and b is not None:
-            ari.append(agreement(a.labels, b.labels)["ari"])
+            agree = agreement(b.labels, a.labels)
+            ari.append(agree.ari)
+            ari_both.append(agree.ari_both)
+            miou.append(agree.matched_iou)
 
     header = f"{'configuration':<24}" + "".join(f"{s:>10}" for s in STAGES)
     print(f"{len(data)} frames (640 x 480), median ms per stage, one thread")
@@ -99,13 +102,22 @@ def main() -> int:
     for name, med in results.items():
         print(f"{name:<24}" + "".join(f"{med[s]:>10.2f}" for s in STAGES))
     print(
-        f"fast vs DBSCAN segmentation: adjusted Rand index median {statistics.median(ari):.3f}, "
-        f"min {min(ari):.3f} over {len(ari)} frames"
+        f"DBSCAN vs fast segmentation over {len(ari)} frames (median / min): adjusted Rand index "
+        f"{statistics.median(ari):.3f} / {min(ari):.3f}, ARI where both label "
+        f"{statistics.median(ari_both):.3f} / {min(ari_both):.3f}, matched IoU "
+        f"{statistics.median(miou):.3f} / {min(miou):.3f}"
     )
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(
         json.dumps(
-            {"frames": len(data), "median_ms": results, "ari_fast_vs_dbscan": ari, "time": time.time()},
+            {
+                "frames": len(data),
+                "median_ms": results,
+                "ari_fast_vs_dbscan": ari,
+                "ari_both": ari_both,
+                "matched_iou": miou,
+                "time": time.time(),
+            },
             indent=2,
         )
     )
