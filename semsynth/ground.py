@@ -123,11 +123,12 @@ class _CommonParams:
     # Drop ground pixels on rising surfaces (see _drop_vertical): compare with the pixel
     # vertical_rows up; a vertical face rises rows * z / fy, vertical_frac of that counts,
     # and the rise must beat vertical_noise_k sigma of two floor pixels' height noise.
-    # Measured here (level camera, sim rooms): ground IoU 0.92 without, 0.94-0.95 with
-    # noise factor 4; 2.5 gives 0.97 but the real frame's floor is noisier than the
-    # sim's model and lost 19 % of its pixels (3 % at 4, part of it the wall's base).
+    # Measured here on sim rooms, level camera, exact / noisy: ground IoU 0.92 / 0.92
+    # without, 0.92 / 0.94 with 4 rows (a face's rise over 4 rows is under the noise
+    # bound), 0.96 / 0.96 with 8, 0.94 with 12; pitched cameras 0.98-0.99 -> 0.99-1.0.
+    # The real frame keeps 94 % of its floor pixels (the rest mostly the wall's base).
     # 0 rows disables the check.
-    vertical_rows: int = 4
+    vertical_rows: int = 8
     vertical_frac: float = 0.7
     vertical_noise_k: float = 4.0
     seed: int = 0
