@@ -23,7 +23,7 @@ from .errors import InputError
 from .features import FeatureThresholds, SegmentFeatures, compute_features
 from .ground import DCGDParams, GroundResult, RansacParams, detect_ground
 from .labels import LabelSet, load_label_set
-from .segment import Segmentation, segment
+from .segment import SegmentParams, Segmentation, segment
 from .synthesis import FAR_M, NEAR_M, PinMapper, SceneObject, ViewField, raw_pins, synthesize_pins
 
 SCHEMA_VERSION = 1
@@ -94,6 +94,8 @@ class Pipeline:
         self.mapper = PinMapper(self.device, self.view)
         params_cls = DCGDParams if ground == "dcgd" else RansacParams
         self.ground_params = params_cls(z_min_m=near_m, z_max_m=far_m)
+        # the fast segmentation's neighbour tolerance scales with the pixel footprint
+        self.segment_params = SegmentParams(focal_px=self.camera.fx)
         self.classifier = _resolve_classifier(classifier)
 
     def run(self, depth: str | Path | np.ndarray, name: str = "depth") -> SynthesisResult:
@@ -135,7 +137,9 @@ class Pipeline:
             if ground.hole_mask.any():
                 holes_xz = points_g[ground.hole_mask][:, [0, 2]]
             lap("transform")
-            segmentation = segment(points_g, occupied, method=self.segmentation_method)
+            segmentation = segment(
+                points_g, occupied, self.segmentation_method, self.segment_params, camera_height_m=pose.height_m
+            )
             lap("segment")
             segments = compute_features(points_g, segmentation, self.thresholds)
             lap("features")
@@ -274,10 +278,8 @@ def _resolve_classifier(classifier: Any) -> Any:
     if isinstance(classifier, str):
         if classifier != "default":
             raise InputError(f"unknown classifier {classifier!r} (use 'default' or none)")
-        try:
-            from .classify import load_default
-        except ImportError:  # the classification module is optional until its weights ship
-            return None
+        from .classify import load_default
+
         return load_default()
     if not hasattr(classifier, "predict_batch"):
         raise InputError("classifier must have a predict_batch(list_of_points) method")

@@ -57,6 +57,13 @@ class SegmentParams:
     # (a pixel is 4.3 mm there); DBSCAN at min_samples 60 over 10 mm voxels cannot form
     # clusters much smaller than ~60 cm^2 either.
     min_pixels: int = 400
+    # Horizontal-surface links (see _fast; used when the camera height is known): the two
+    # blocks' heights may differ by at most flat_dy_m (3 cm: Kinect noise at 4 m is 23 mm
+    # along the ray, less vertically at a graze), and the grazing sine is floored at 0.2
+    # (tolerance at most 5 block spacings): measured here, 0.1 let the real frame's chair
+    # join the curtain behind it, 0.2 keeps it whole and the demo's table top too.
+    flat_dy_m: float = 0.03
+    min_grazing_sine: float = 0.2
 
 
 @dataclass
@@ -111,7 +118,9 @@ def _relabel(labels: np.ndarray, min_pixels: int) -> tuple[np.ndarray, int, np.n
     return out.reshape(labels.shape), int(keep.size), counts[keep].astype(np.int64)
 
 
-def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.ndarray, int, np.ndarray]:
+def _fast(
+    points: np.ndarray, occ: np.ndarray, p: SegmentParams, camera_height_m: float | None = None
+) -> tuple[np.ndarray, int, np.ndarray]:
     """Labels (H, W) int32 0..K-1 by decreasing size (-1 none), K and the sizes."""
     h, w = occ.shape
     b = max(1, int(p.block))
@@ -139,12 +148,28 @@ def _fast(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> tuple[np.nda
     # scipy.sparse.csgraph on the same graph, measured here).
     img = np.zeros((2 * hb - 1, 2 * wb - 1), dtype=np.uint8)
     img[0::2, 0::2] = has
+    grazing = None
+    if camera_height_m is not None and np.isfinite(camera_height_m):
+        # On a horizontal surface (a table top, a seat) seen from the camera at height H
+        # the ray meets it at an angle whose sine is |H - y| / range, and neighbouring
+        # blocks lie spacing / sine apart: a table top 0.45 m below the camera at 2.6 m
+        # has blocks ~11 cm apart against a ~7 cm 3-D tolerance (measured on the demo
+        # scene, where it fell apart in strips). Such links are accepted when the two
+        # blocks are at the same height; the sine is floored at 0.2 (see min_grazing_sine).
+        with np.errstate(invalid="ignore", divide="ignore"):
+            dy_cam = np.abs(np.float32(camera_height_m) - rep[..., 1])
+            rng = np.sqrt(rep[..., 0] ** 2 + rep[..., 2] ** 2 + dy_cam**2)
+            grazing = spacing / np.maximum(dy_cam / rng, np.float32(p.min_grazing_sine))
     with np.errstate(invalid="ignore"):
         for dr, dc in ((0, 1), (1, 0)):
             a, c = rep[:hb - dr, :wb - dc], rep[dr:, dc:]
             diff = a - c
             thr = p.eps_m + spacing[:hb - dr, :wb - dc]
             ok = np.einsum("ijk,ijk->ij", diff, diff) < thr * thr
+            if grazing is not None and dr == 1:  # only image rows stretch on a horizontal surface
+                flat = np.abs(diff[..., 1]) < np.float32(p.flat_dy_m)
+                thr_h = p.eps_m + grazing[:hb - dr, :wb - dc]
+                ok |= flat & (diff[..., 0] ** 2 + diff[..., 2] ** 2 < thr_h * thr_h)
             img[dr::2, dc::2][:hb - dr, :wb - dc] |= ok
             if p.bridge:
                 # a link over one empty block (a Kinect dropout): the empty block becomes
@@ -240,15 +265,20 @@ def segment(
     occupied: np.ndarray,
     method: str = "fast",
     params: SegmentParams | None = None,
+    camera_height_m: float | None = None,
 ) -> Segmentation:
-    """Split the occupied pixels of an organised ground-frame cloud into segments."""
+    """Split the occupied pixels of an organised ground-frame cloud into segments.
+
+    ``camera_height_m`` (the fast method only) lets surfaces seen at a grazing angle,
+    such as table tops, stay whole: see :func:`_fast`.
+    """
     if method not in ("fast", "dbscan"):
         raise InputError(f"unknown segmentation method {method!r} (known: fast, dbscan)")
     params = params or SegmentParams()
     occ = _check(points_ground, occupied)
     pts = points_ground.astype(np.float32, copy=False)
     if method == "fast":
-        labels, k, sizes = _fast(pts, occ, params)
+        labels, k, sizes = _fast(pts, occ, params, camera_height_m)
     else:
         raw = _dbscan(pts, occ, params)
         labels, k, sizes = _relabel(raw, 1)

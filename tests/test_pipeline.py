@@ -152,3 +152,15 @@ def test_random_depth_never_crashes(geometric, seed, fill, scale):
     res = geometric.run(depth)
     assert res.pins.shape == (61, 83) and res.pins.dtype == np.int8
     json.dumps(res.scene)
+
+
+def test_table_top_seen_at_a_graze_stays_one_segment(geometric):
+    """A table top 0.45 m under the camera at 2.5 m: its image rows lie ~11 cm apart; the
+    segmentation must not cut it in strips (each strip would be classified on its own)."""
+    scene = demo_scene()
+    frame = render(scene, CAM, scene.pose, noise=False, seed=0)
+    result = geometric.run(frame.depth)
+    (table,) = [o for o in frame.objects if o.fine_label == "table"]
+    mask = (frame.instance == table.index) & np.isfinite(frame.depth) & (result.segmentation.labels >= 0)
+    ids, counts = np.unique(result.segmentation.labels[mask], return_counts=True)
+    assert counts.max() / counts.sum() >= 0.95, dict(zip(ids.tolist(), counts.tolist(), strict=True))
