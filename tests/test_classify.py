@@ -59,7 +59,7 @@ def test_held_out_partial_accuracy(clf):
             clouds.append(p)
             truth.append(shapes.SEMANTIC_OF[fine])
     acc = np.mean([p.label == t for p, t in zip(clf.predict_batch(clouds), truth, strict=True)])
-    assert acc >= 0.75, acc  # interim weights: 0.77 on these 56; raised with the final weights
+    assert acc >= 0.8, acc  # the shipped weights: 0.86 on the 2,240 held-out partial clouds
 
 
 def test_batch_equals_single_and_is_deterministic(clf, held_out_whole):
