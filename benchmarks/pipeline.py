@@ -65,9 +65,8 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=Path("benchmarks/results/pipeline.json"))
     args = ap.parse_args()
 
-    from semsynth.segment import agreement
-
     from semsynth.pipeline import Pipeline
+    from semsynth.segment import agreement
 
     data = frames(args.real, args.frames)
     configs = {

@@ -23,7 +23,7 @@ from .errors import InputError
 from .features import FeatureThresholds, SegmentFeatures, compute_features
 from .ground import DCGDParams, GroundResult, RansacParams, detect_ground
 from .labels import LabelSet, load_label_set
-from .segment import SegmentParams, Segmentation, segment
+from .segment import Segmentation, SegmentParams, segment
 from .synthesis import FAR_M, NEAR_M, PinMapper, SceneObject, ViewField, raw_pins, synthesize_pins
 
 SCHEMA_VERSION = 1
