@@ -124,3 +124,18 @@ def test_train_bad_config(tmp_path):
         train(TrainConfig(out_dir=str(tmp_path), classes="coarse"))
     with pytest.raises(InputError):
         train(TrainConfig(out_dir=str(tmp_path), data="shapenet"))
+
+
+def test_train_command(tmp_path, capsys, monkeypatch):
+    from semsynth.cli import main
+
+    monkeypatch.setenv("SEMSYNTH_CACHE", str(tmp_path / "cache"))
+    args = ["train", "--out", str(tmp_path / "run"), "--epochs", "1", "--points", "32", "--width", "0.125",
+            "--train-per-class", "2", "--val-per-class", "1", "--test-per-class", "1", "--batch-size", "4"]
+    assert main(args + ["--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["epochs_done"] == 1 and set(out["test"]) == {"all", "whole", "partial"}
+    assert (tmp_path / "run" / "metrics.json").exists()
+    assert main(["train", "--out", str(tmp_path / "r2"), "--data", "modelnet"]) == 2  # PATH missing
+    assert main(["train", "--out", str(tmp_path / "r3"), "--data", "modelnet", str(tmp_path / "nowhere")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 2

@@ -17,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = TrainConfig(out_dir=args.out, classes=args.classes, data=data, data_path=path, epochs=args.epochs,
                       points=args.points, width=args.width, batch_size=args.batch_size, seed=args.seed,
                       train_per_class=args.train_per_class, resume=args.resume, threads=args.threads,
-                      init_from=args.init_from,
+                      init_from=args.init_from, val_per_class=args.val_per_class, test_per_class=args.test_per_class,
                       max_minutes=args.max_minutes, progress=not args.json, cache_dir=args.cache_dir)
     res = train(cfg)
     test = res.metrics["test"]
@@ -50,6 +50,8 @@ def register(sub) -> None:
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--train-per-class", type=int, default=1200, help="procedural training meshes per class")
+    p.add_argument("--val-per-class", type=int, default=40, help="validation meshes per class (training styles)")
+    p.add_argument("--test-per-class", type=int, default=80, help="test meshes per class (held-out styles)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1: fastest on busy shared cores)")
     p.add_argument("--init-from", default=None, help="warm start from the model of this checkpoint")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this")
