@@ -138,7 +138,11 @@ class Pipeline:
                 holes_xz = points_g[ground.hole_mask][:, [0, 2]]
             lap("transform")
             segmentation = segment(
-                points_g, occupied, self.segmentation_method, self.segment_params, camera_height_m=pose.height_m
+                points_g,
+                occupied,
+                self.segmentation_method,
+                self.segment_params,
+                camera_height_m=pose.height_m,
             )
             lap("segment")
             segments = compute_features(points_g, segmentation, self.thresholds)
@@ -173,9 +177,8 @@ class Pipeline:
         out: list[dict[str, Any]] = []
         results = []
         if self.classifier is not None and segments:
-            # the classifier wants +z up (gravity); the ground frame has y up
-            clouds = [s.points[:, [0, 2, 1]] for s in segments]
-            results = self.classifier.predict_batch(clouds)
+            # ground-frame points (y up); the classifier turns them to its +z-up frame
+            results = self.classifier.predict_batch([s.points for s in segments], frame="ground")
         for i, s in enumerate(segments):
             if not results:
                 out.append({"label": None, "fine_label": None, "prob": None, "raw_label": None})
@@ -282,7 +285,7 @@ def _resolve_classifier(classifier: Any) -> Any:
 
         return load_default()
     if not hasattr(classifier, "predict_batch"):
-        raise InputError("classifier must have a predict_batch(list_of_points) method")
+        raise InputError("classifier must have a predict_batch(clouds, frame='ground') method")
     return classifier
 
 

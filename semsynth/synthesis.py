@@ -135,12 +135,19 @@ def _fill_polygon(mask: np.ndarray, rc: np.ndarray) -> None:
 
 
 def _place_stamp(
-    frame: np.ndarray, active: np.ndarray, stamp: np.ndarray, centre: tuple[int, int], search: int = 4
+    free: np.ndarray, stamp: np.ndarray, centre: tuple[int, int], search: int = 6
 ) -> tuple[int, int] | None:
-    """Nearest centre (within ``search`` pins) where every raised cell of ``stamp`` is active."""
+    """Nearest centre (within ``search`` pins) where the whole cell of ``stamp`` is ``free``.
+
+    ``free`` is the active area minus the cells of labels already drawn (and a one-pin
+    margin around them), so two labels never overlap or touch: a label with a
+    neighbour's pins in it reads as a third, wrong label.
+    """
     h, w = stamp.shape
-    cells = np.argwhere(stamp >= 0) - np.array([h // 2, w // 2])
-    rows, cols = active.shape
+    # the whole cell, '.' pins included: they must read as the footprint, not as a
+    # neighbour's label or the trapezoid's edge
+    cells = np.argwhere(np.ones_like(stamp, dtype=bool)) - np.array([h // 2, w // 2])
+    rows, cols = free.shape
     best = None
     for dist in range(search + 1):
         for dr in range(-dist, dist + 1):
@@ -151,7 +158,7 @@ def _place_stamp(
                 rr, cc = cells[:, 0] + r0, cells[:, 1] + c0
                 if (rr < 0).any() or (rr >= rows).any() or (cc < 0).any() or (cc >= cols).any():
                     continue
-                if active[rr, cc].all():
+                if free[rr, cc].all():
                     cand = (dr * dr + dc * dc, (r0, c0))
                     if best is None or cand < best:
                         best = cand
@@ -226,20 +233,26 @@ def synthesize_pins(
         if obj.label is not None:
             stamps.append((obj, place, (cr, cc)))
 
-    # Labels last, so a neighbour's footprint never covers a label.
+    # Labels last, so a neighbour's footprint never covers a label; larger objects first,
+    # so when two labels compete for room the smaller object's label is the one moved.
+    free = active.copy()
+    stamps.sort(key=lambda s: -s[1].footprint_pins)
     for obj, place, centre in stamps:
         level = LABEL_BASE + (0 if obj.drop else int(np.clip(obj.height_class, 0, 2)))
         stamp = None if label_set is None else label_set.stamp(obj.label, level, obj.area_class)
         if stamp is None:
             place.warnings.append(f"label set has no label for {obj.label!r}")
             continue
-        where = _place_stamp(frame, active, stamp, centre)
+        where = _place_stamp(free, stamp, centre)
         if where is None:
             place.warnings.append("label does not fit on the pin area")
             continue
         if where != centre:
             place.warnings.append(f"label moved from pin {list(centre)} to {list(where)} to fit the area")
         _apply_stamp(frame, stamp, where)
+        h, w = stamp.shape
+        r0, c0 = where[0] - h // 2, where[1] - w // 2
+        free[max(r0 - 1, 0) : r0 + h + 1, max(c0 - 1, 0) : c0 + w + 1] = False
         place.pin = where
         place.label_drawn = True
     return frame, placements

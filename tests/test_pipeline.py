@@ -164,3 +164,35 @@ def test_table_top_seen_at_a_graze_stays_one_segment(geometric):
     mask = (frame.instance == table.index) & np.isfinite(frame.depth) & (result.segmentation.labels >= 0)
     ids, counts = np.unique(result.segmentation.labels[mask], return_counts=True)
     assert counts.max() / counts.sum() >= 0.95, dict(zip(ids.tolist(), counts.tolist(), strict=True))
+
+
+@pytest.fixture(scope="module")
+def semantic():
+    """The pipeline with the shipped PointNet."""
+    return Pipeline(camera=CAM)
+
+
+def test_real_chair_is_labelled_sit_above_the_threshold(semantic, real_depth_path):
+    result = semantic.run(real_depth_path)
+    chair = _chair(result)
+    assert chair["label"] == "sit" and chair["prob"] > 0.85 and chair["fine_label"] in ("chair", "stool")
+    r, c = chair["pin"]
+    pattern = semantic.label_set.label_for("sit").pattern
+    window = result.pins[r - 2 : r + 3, c - 2 : c + 3]
+    assert np.all(window[pattern == -2] == 3 + chair["height_class"])
+
+
+def test_demo_scene_shows_its_classes_and_their_labels(semantic):
+    scene = demo_scene()
+    frame = render(scene, CAM, scene.pose, noise=True, seed=0)
+    result = semantic.run(frame.depth)
+    labels = {s["label"] for s in result.scene["segments"]}
+    # the dresser at the far left edge stays under the 0.85 threshold (p ~ 0.8) from this view
+    assert {"sit", "put_on", "stairs_up"} <= labels
+    for s in result.scene["segments"]:
+        if s["label"] is not None:
+            assert s["prob"] >= 0.85
+            pattern = semantic.label_set.label_for(s["label"]).pattern
+            r, c = s["pin"]
+            window = result.pins[r - 2 : r + 3, c - 2 : c + 3]
+            assert np.all(window[pattern == -2] == 3 + s["height_class"]), s

@@ -65,7 +65,9 @@ def test_labelled_object_footprint_and_label_levels():
 
 
 def test_unlabeled_object_is_drawn_at_its_height_class_level():
-    obj = SceneObject(id=3, footprint_m=_square(-0.4, 3.0, 0.2), centroid_m=np.array([-0.4, 1.5, 3.0]), height_class=2)
+    obj = SceneObject(
+        id=3, footprint_m=_square(-0.4, 3.0, 0.2), centroid_m=np.array([-0.4, 1.5, 3.0]), height_class=2
+    )
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     assert not place.label_drawn
     assert (frame == 5).sum() == place.footprint_pins and FOOTPRINT not in frame
@@ -95,7 +97,11 @@ def test_label_at_the_edge_moves_inside_whole():
     # near the left edge of the view, where the trapezoid is narrow
     x = -0.8 * TAN_HALF_HFOV * 1.0
     obj = SceneObject(
-        id=0, footprint_m=_square(x, 1.0, 0.1), centroid_m=np.array([x, 0.5, 1.0]), height_class=0, label="put_on"
+        id=0,
+        footprint_m=_square(x, 1.0, 0.1),
+        centroid_m=np.array([x, 0.5, 1.0]),
+        height_class=0,
+        label="put_on",
     )
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     assert place.label_drawn
@@ -106,7 +112,9 @@ def test_label_at_the_edge_moves_inside_whole():
 
 
 def test_objects_outside_the_view_are_reported():
-    obj = SceneObject(id=0, footprint_m=_square(0, 6.0, 0.2), centroid_m=np.array([0, 0.5, 6.0]), height_class=0)
+    obj = SceneObject(
+        id=0, footprint_m=_square(0, 6.0, 0.2), centroid_m=np.array([0, 0.5, 6.0]), height_class=0
+    )
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     assert place.pin is None and place.warnings == ["outside the pin area"]
     assert set(np.unique(frame)) == {INACTIVE, GROUND}
@@ -119,3 +127,30 @@ def test_raw_mode_maps_point_heights():
     r, c, _ = m.pin_index(pts[:, [0, 2]])
     assert frame[r[0], c[0]] == 4  # the highest point on that pin: 0.95 m -> medium
     assert frame[r[2], c[2]] == 5 and frame[r[3], c[3]] == FOOTPRINT
+
+
+def test_two_labels_never_overlap_or_touch():
+    a = SceneObject(
+        id=0,
+        footprint_m=_square(0.0, 2.0, 0.35),
+        centroid_m=np.array([0.0, 0.4, 2.0]),
+        height_class=0,
+        label="sit",
+    )
+    b = SceneObject(
+        id=1,
+        footprint_m=_square(0.05, 2.05, 0.1),
+        centroid_m=np.array([0.05, 0.8, 2.05]),
+        height_class=2,
+        label="put_in",
+    )
+    frame, places = synthesize_pins([a, b], BASISR, ZATOUT)
+    assert all(p.label_drawn for p in places)
+    (ra, ca), (rb, cb) = places[0].pin, places[1].pin
+    assert max(abs(ra - rb), abs(ca - cb)) >= 6  # 5-pin cells plus a one-pin gap
+    for place, obj in zip(places, (a, b), strict=True):
+        r, c = place.pin
+        pattern = ZATOUT.label_for(obj.label).pattern
+        window = frame[r - 2 : r + 3, c - 2 : c + 3]
+        assert np.all(window[pattern == -2] == 3 + obj.height_class)
+        assert np.all(window[pattern == -1] == FOOTPRINT)
