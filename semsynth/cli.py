@@ -45,9 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def emit_json(obj: Any) -> None:
     """Print machine-readable results (the ``--json`` flag of every subcommand)."""
-    from .fileio import _json_default
+    from .fileio import json_default
 
-    sys.stdout.write(json.dumps(obj, indent=2, default=_json_default) + "\n")
+    sys.stdout.write(json.dumps(obj, indent=2, default=json_default) + "\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -62,7 +62,7 @@ def write_text(path: str | Path, text: str) -> Path:
 
 
 def write_json(path: str | Path, obj: Any) -> Path:
-    return write_text(path, json.dumps(obj, indent=2, default=_json_default) + "\n")
+    return write_text(path, json.dumps(obj, indent=2, default=json_default) + "\n")
 
 
 def write_npy(path: str | Path, array: np.ndarray) -> Path:
@@ -84,7 +84,8 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
     return write_bytes(path, buf.tobytes())
 
 
-def _json_default(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy arrays and scalars and paths (shared by every writer)."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):

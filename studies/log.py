@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from semsynth.errors import InputError
+from semsynth.fileio import json_default
 
 SCHEMA_VERSION = 1
 EVENT_TYPES = ("session_start", "session_resume", "block_start", "trial_start", "samples", "answer",
@@ -76,7 +77,7 @@ class LogWriter:
     def write(self, event: dict[str, Any]) -> None:
         if event.get("type") not in EVENT_TYPES:
             raise ValueError(f"unknown event type {event.get('type')!r}")
-        line = json.dumps(event, separators=(",", ":"), allow_nan=False, default=_json_default)
+        line = json.dumps(event, separators=(",", ":"), allow_nan=False, default=json_default)
         self._fh.write(line.encode("utf-8") + b"\n")
 
     def commit(self) -> None:
@@ -141,16 +142,6 @@ class LogWriter:
     def session_end(self, *, completed: int) -> None:
         self.write({"type": "session_end", "completed_trials": completed, "t_wall": now_iso()})
         self.commit()
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
 
 
 # --------------------------------------------------------------------------- reading
