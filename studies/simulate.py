@@ -30,36 +30,13 @@ from .protocol import Protocol, TrialSpec, label_set_order, load_protocol, sessi
 from .scenes import build_scene, score_answer
 
 
-def agent_names() -> list[str]:
-    try:
-        import envs.agents as agents
-    except ImportError:
-        return []
-    for attr in ("AGENTS", "SCRIPTED", "REGISTRY"):
-        reg = getattr(agents, attr, None)
-        if isinstance(reg, dict | tuple | list):
-            return list(reg)
-    fn = getattr(agents, "available_agents", None) or getattr(agents, "agent_names", None)
-    return sorted(fn()) if fn else []
-
-
 def make_agent(name: str, env, seed: int):
     """A scripted explorer from envs.agents by name (random, raster, spiral, contour, scan_probe)."""
-    try:
-        import envs.agents as agents
-    except ImportError as exc:
-        raise InputError(f"the explorer agents (envs.agents) are not available: {exc}") from None
-    maker = getattr(agents, "make_agent", None)
-    if maker is not None:
-        try:
-            return maker(name, env, seed=seed)
-        except KeyError:
-            pass
-    for attr in ("AGENTS", "REGISTRY"):
-        reg = getattr(agents, attr, None)
-        if isinstance(reg, dict) and name in reg:
-            return reg[name](env, seed=seed)
-    raise InputError(f"unknown agent {name!r} (known: {', '.join(agent_names()) or 'none'})")
+    from envs.agents import SCRIPTED
+
+    if name not in SCRIPTED:
+        raise InputError(f"unknown agent {name!r} (known: {', '.join(SCRIPTED)})")
+    return SCRIPTED[name](env, seed=seed)
 
 
 def _env_scene(scene, label_set):
