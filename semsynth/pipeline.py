@@ -36,6 +36,13 @@ PROB_THRESHOLD = 0.85
 # down (one Kinect-noise sigma at 4 m is 23 mm; a stair riser is at least 100 mm).
 DROP_BELOW_M = 0.05
 
+# A segment with pixels in the image's top TOP_ROWS rows and taller than this is cut by the
+# view and left unlabelled (see Pipeline._classify). 1.4 m is above every table, chair,
+# sofa, bed, night stand and dresser in the shape generators' ranges (Neufert); wardrobes
+# and tall bookshelves (1.8-2.2 m) lose their label only when the view cuts their top.
+TOP_ROWS = 3
+STRUCTURE_MIN_HEIGHT_M = 1.4
+
 
 @dataclass
 class SynthesisResult:
@@ -147,7 +154,9 @@ class Pipeline:
             lap("segment")
             segments = compute_features(points_g, segmentation, self.thresholds)
             lap("features")
-            predictions = self._classify(segments)
+            # segments reaching the image's top rows go on above the view (walls, curtains)
+            top = segmentation.labels[:TOP_ROWS]
+            predictions = self._classify(segments, set(np.unique(top[top >= 0]).tolist()))
             lap("classify")
             if not segments:
                 warnings.append("no objects found above the ground")
@@ -172,8 +181,16 @@ class Pipeline:
 
         return blank_frame(self.device)
 
-    def _classify(self, segments: list[SegmentFeatures]) -> list[dict[str, Any]]:
-        """Semantic label per segment, ``None`` below the probability threshold."""
+    def _classify(self, segments: list[SegmentFeatures], cut_by_top: set[int]) -> list[dict[str, Any]]:
+        """Semantic label per segment, ``None`` below the probability threshold.
+
+        A tall segment cut by the top of the image (a wall, curtains, a door frame: it goes
+        on above what the camera sees) is classified but not labelled. The network knows
+        only furniture and stairs, so such a segment would be forced into one of them (the
+        real frame's wall came out as a wardrobe at p = 0.92), and a crop this severe is the
+        failure case the paper reports; as with a low probability, only its geometry is
+        mapped (paper: "only the second classification is maintained").
+        """
         out: list[dict[str, Any]] = []
         results = []
         if self.classifier is not None and segments:
@@ -185,6 +202,8 @@ class Pipeline:
                 continue
             r = results[i]
             label = r.label if r.prob >= self.prob_threshold else None
+            if s.id in cut_by_top and s.height_m >= STRUCTURE_MIN_HEIGHT_M:
+                label = None
             if label == "stairs":
                 label = "stairs_down" if s.centroid_m[1] < -DROP_BELOW_M else "stairs_up"
             out.append(
