@@ -23,6 +23,17 @@ def _square(x, z, half):
     return np.array([[x - half, z - half], [x + half, z - half], [x + half, z + half], [x - half, z + half]])
 
 
+def _assert_label(frame, centre, semantic_class, level, under=None):
+    """The 5 x 5 zatout2021 label of ``semantic_class`` is drawn at ``centre``: its '#' pins
+    at ``level`` and, when ``under`` is given, its '.' pins at that level."""
+    r, c = centre
+    pattern = ZATOUT.label_for(semantic_class).pattern
+    window = frame[r - 2 : r + 3, c - 2 : c + 3]
+    assert np.all(window[pattern == -2] == level)
+    if under is not None:
+        assert np.all(window[pattern == -1] == under)
+
+
 def test_basisr_geometry_is_the_authors_simulator():
     assert (BASISR.rows, BASISR.cols) == (61, 83)
     n = int(BASISR.active_mask().sum())
@@ -53,11 +64,7 @@ def test_labelled_object_footprint_and_label_levels():
         label="sit",
     )
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
-    r, c = place.pin
-    pattern = ZATOUT.label_for("sit").pattern
-    window = frame[r - 2 : r + 3, c - 2 : c + 3]
-    assert np.all(window[pattern == -2] == 4)  # '#' at level 3 + height class 1
-    assert np.all(window[pattern == -1] == FOOTPRINT)
+    _assert_label(frame, place.pin, "sit", 4, under=FOOTPRINT)  # '#' at level 3 + height class 1
     assert place.label_drawn and place.footprint_pins > 25
     # 0.6 m square at 57.35 mm/m = 34 mm = about 11.5 pins across
     assert 100 <= place.footprint_pins <= 170
@@ -87,10 +94,7 @@ def test_holes_and_drops_are_level_zero():
         drop=True,
     )
     frame, (place,) = synthesize_pins([drop], BASISR, ZATOUT)
-    r, c = place.pin
-    pattern = ZATOUT.label_for("stairs_down").pattern
-    window = frame[r - 2 : r + 3, c - 2 : c + 3]
-    assert np.all(window[pattern == -2] == 3) and np.all(window[pattern == -1] == HOLE)
+    _assert_label(frame, place.pin, "stairs_down", 3, under=HOLE)
 
 
 def test_label_at_the_edge_moves_inside_whole():
@@ -105,9 +109,7 @@ def test_label_at_the_edge_moves_inside_whole():
     )
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     assert place.label_drawn
-    r, c = place.pin
-    pattern = ZATOUT.label_for("put_on").pattern
-    assert np.all(frame[r - 2 : r + 3, c - 2 : c + 3][pattern == -2] == 3)
+    _assert_label(frame, place.pin, "put_on", 3)
     assert any("moved" in w for w in place.warnings)
 
 
@@ -149,8 +151,4 @@ def test_two_labels_never_overlap_or_touch():
     (ra, ca), (rb, cb) = places[0].pin, places[1].pin
     assert max(abs(ra - rb), abs(ca - cb)) >= 6  # 5-pin cells plus a one-pin gap
     for place, obj in zip(places, (a, b), strict=True):
-        r, c = place.pin
-        pattern = ZATOUT.label_for(obj.label).pattern
-        window = frame[r - 2 : r + 3, c - 2 : c + 3]
-        assert np.all(window[pattern == -2] == 3 + obj.height_class)
-        assert np.all(window[pattern == -1] == FOOTPRINT)
+        _assert_label(frame, place.pin, obj.label, 3 + obj.height_class, under=FOOTPRINT)
