@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .yamlio import read_yaml
 
 # Intrinsics of the Kinect v1 that recorded ../shared/data/real (the authors' values,
 # see that folder's README); 640 x 480 is the sensor's depth resolution.
@@ -71,15 +72,8 @@ class Camera:
     @classmethod
     def from_yaml(cls, path: str | Path) -> Camera:
         """Read ``fx, fy, cx, cy, width, height`` from a YAML mapping."""
-        import yaml
-
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputError("camera file not found", path) from None
-        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-            raise InputError(f"cannot read camera YAML ({type(exc).__name__})", path) from None
+        data, _ = read_yaml(path, "camera file")
         if not isinstance(data, dict):
             raise InputError("camera YAML must be a mapping with fx, fy, cx, cy, width, height", path)
         missing = [k for k in ("fx", "fy", "cx", "cy", "width", "height") if k not in data]

@@ -19,10 +19,10 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .device.spec import DeviceSpec
 from .errors import InputError
+from .yamlio import read_yaml
 
 
 @dataclass(frozen=True)
@@ -96,23 +96,13 @@ class FingerModel:
     def from_yaml(cls, path: str | Path) -> FingerModel:
         """A finger file: a mapping with any of the fields above (the rest keep defaults)."""
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputError("finger file not found", path) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise InputError(f"cannot read finger file ({exc})", path) from None
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            raise InputError(f"not valid YAML: {getattr(exc, 'problem', exc)}", path,
-                             None if mark is None else mark.line + 1) from None
+        data, key_lines = read_yaml(path, "finger file")
         if data is None:
             data = {}
         if not isinstance(data, dict):
             raise InputError("a finger file must be a mapping of field: value", path, 1)
         names = {f.name for f in fields(cls)}
-        lines = {ln.split(":", 1)[0].strip(): i for i, ln in
-                 enumerate(path.read_text(encoding="utf-8").splitlines(), 1) if ":" in ln}
+        lines = {k[0]: v for k, v in key_lines.items() if len(k) == 1}
         for key in data:
             if key not in names:
                 raise InputError(f"unknown finger field {key!r} (known: {', '.join(sorted(names))})",

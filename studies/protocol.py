@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from semsynth.errors import InputError
+from semsynth.yamlio import read_yaml
 
 PROTOCOL_SCHEMA = 1
 TASKS = ("identify", "locate")
@@ -118,22 +118,6 @@ class TrialSpec:
 # --------------------------------------------------------------------------- YAML with lines
 
 
-def _node_lines(node: yaml.Node, path: tuple = (), out: dict | None = None) -> dict[tuple, int]:
-    """Map every key path of a composed YAML document to its 1-based line number."""
-    out = {} if out is None else out
-    out[path] = node.start_mark.line + 1
-    if isinstance(node, yaml.MappingNode):
-        for k, v in node.value:
-            key = k.value
-            out[path + (key,)] = k.start_mark.line + 1
-            _node_lines(v, path + (key,), out)
-            out[path + (key,)] = k.start_mark.line + 1
-    elif isinstance(node, yaml.SequenceNode):
-        for i, v in enumerate(node.value):
-            _node_lines(v, path + (i,), out)
-    return out
-
-
 class _Fields:
     """Field access that turns any problem into an InputError with file, line and field name."""
 
@@ -218,20 +202,10 @@ def find_protocol(name_or_path: str | Path) -> Path:
 def load_protocol(name_or_path: str | Path) -> Protocol:
     """Read and validate a protocol; every error names the file, line and field."""
     path = find_protocol(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read protocol ({exc})", path) from None
-    try:
-        node = yaml.compose(text)
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        raise InputError(f"not valid YAML ({getattr(exc, 'problem', exc)})", path, line) from None
+    raw, lines = read_yaml(path, "protocol")
     if not isinstance(raw, dict):
         raise InputError("a protocol must be a YAML mapping (name:, device:, blocks: ...)", path, 1)
-    f = _Fields(str(path), _node_lines(node) if node is not None else {})
+    f = _Fields(str(path), lines)
     return _validate(raw, f, path)
 
 

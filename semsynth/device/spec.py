@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..errors import InputError
+from ..yamlio import parse_yaml, read_yaml
 
 SHAPES = ("trapezoid", "rectangle")
 _PRESET_FILE = "presets.yaml"
@@ -200,34 +200,6 @@ _OPTIONAL = ("small_base_mm", "large_base_mm", "height_mm", "stuck_pins", "dead_
              "description", "name", "base")
 
 
-def _compose_with_lines(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
-    """Parse YAML keeping the line (1-based) of every mapping key, keyed by its path."""
-    try:
-        node = yaml.compose(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"not valid YAML: {problem}", source, line) from None
-    lines: dict[tuple, int] = {}
-
-    def walk(n, path):
-        if isinstance(n, yaml.MappingNode):
-            for k, v in n.value:
-                key = k.value
-                lines[path + (key,)] = k.start_mark.line + 1
-                walk(v, path + (key,))
-        elif isinstance(n, yaml.SequenceNode):
-            for i, v in enumerate(n.value):
-                lines[path + (i,)] = v.start_mark.line + 1
-                walk(v, path + (i,))
-
-    if node is not None:
-        walk(node, ())
-    data = yaml.safe_load(text)
-    return data, lines
-
-
 def _spec_from_mapping(name: str, data: Any, source: str, lines: dict[tuple, int], prefix: tuple,
                        presets: dict[str, Any] | None) -> DeviceSpec:
     line0 = lines.get(prefix) if prefix else 1
@@ -299,7 +271,7 @@ def _num(x: Any) -> float:
 
 def _read_presets() -> tuple[dict[str, Any], dict[tuple, int], str]:
     text = resources.files("semsynth.device").joinpath(_PRESET_FILE).read_text(encoding="utf-8")
-    data, lines = _compose_with_lines(text, _PRESET_FILE)
+    data, lines = parse_yaml(text, _PRESET_FILE)
     return data["presets"], lines, _PRESET_FILE
 
 
@@ -319,11 +291,5 @@ def load_device(name_or_path: str | Path | DeviceSpec) -> DeviceSpec:
     if path.suffix.lower() not in (".yaml", ".yml") and not path.exists():
         raise InputError(f"unknown device preset {key!r} (known: {', '.join(presets)}; "
                          "or give a .yaml device file)")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("device file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read device file ({exc})", path) from None
-    data, lines = _compose_with_lines(text, str(path))
+    data, lines = read_yaml(path, "device file")
     return _spec_from_mapping(path.stem, data, str(path), lines, (), presets)
