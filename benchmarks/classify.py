@@ -10,7 +10,9 @@ is timed beside it for scale (``--paper``).
 
 ``--accuracy`` evaluates the shipped weights on the held-out test set (styles never
 trained on, see semsynth.shapes.HELD_OUT): per-class precision and recall on whole and
-partial clouds, semantic and fine -- the model card's table.
+partial clouds, semantic and fine -- the model card's table -- plus the share labelled
+as the pipeline labels (right and p >= 0.85), and the share of clutter of held-out kinds
+(semsynth.shapes.clutter) rejected (p < 0.85).
 """
 
 from __future__ import annotations
@@ -55,22 +57,38 @@ def time_batch(fn, batch, repeats: int) -> float:
     return statistics.median(ts) * 1000.0 / len(batch)
 
 
-def accuracy_table(clf, per_class: int) -> dict:
-    from semsynth.train import class_report, load_or_make
-
-    ds = load_or_make("test", per_class, 2, 0, None)
-    from semsynth import shapes
-
+def _predict_metric(clf, ds) -> list:
+    # back to metres (the cache holds unit-sphere clouds and their radii): the API's input
+    metric = ds.points.astype(np.float32) * ds.scale[:, None, None]
     preds = []
     for i in range(0, len(ds), 64):
-        preds += clf.predict_batch([p.astype(np.float32) for p in ds.points[i:i + 64]])
+        preds += clf.predict_batch(list(metric[i:i + 64]))
+    return preds
+
+
+def accuracy_table(clf, per_class: int, clutter_meshes: int = 200) -> dict:
+    from semsynth import shapes
+    from semsynth.train import REJECT_P, class_report, load_or_make
+
+    cfg = clf.meta.get("config", {})
+    ppm, seed = cfg.get("partial_per_mesh", 2), cfg.get("seed", 0)
+    ds = load_or_make("test", per_class, ppm, seed, None)
+    preds = _predict_metric(clf, ds)
     sem_true = np.array([shapes.SEMANTIC_CLASSES.index(shapes.SEMANTIC_OF[shapes.FINE_CLASSES[f]]) for f in ds.fine])
     sem_pred = np.array([shapes.SEMANTIC_CLASSES.index(p.label) for p in preds])
     fine_pred = np.array([shapes.FINE_CLASSES.index(p.fine_label) for p in preds])
+    sure = np.array([p.prob >= REJECT_P for p in preds])
     out = {}
     for kind, mask in (("whole", ds.kind == 0), ("partial", ds.kind == 1)):
         out[kind] = {"semantic": class_report(sem_true[mask], sem_pred[mask], shapes.SEMANTIC_CLASSES),
                      "fine": class_report(ds.fine[mask], fine_pred[mask], shapes.FINE_CLASSES)}
+        out[kind]["semantic"]["labelled_correctly"] = float(((sem_pred == sem_true) & sure)[mask].mean())
+    if clutter_meshes:
+        cl = load_or_make("test", 0, ppm, seed, None, clutter_meshes=clutter_meshes)
+        rejected = np.array([p.prob < REJECT_P for p in _predict_metric(clf, cl)])
+        styles = np.array(cl.styles)
+        out["clutter"] = {"rejected": float(rejected.mean()), "n": len(cl),
+                          "rejected_by_kind": {k: float(rejected[styles == k].mean()) for k in sorted(set(cl.styles))}}
     return out
 
 
@@ -84,6 +102,12 @@ def print_table(acc: dict) -> None:
             print(f"  {n:12s} {f(w['precision'])} / {f(w['recall'])}   {f(p['precision'])} / {f(p['recall'])}")
         print(f"  {'accuracy':12s} {acc['whole'][level]['accuracy']:.3f} (n={acc['whole'][level]['n']})"
               f"      {acc['partial'][level]['accuracy']:.3f} (n={acc['partial'][level]['n']})")
+    print(f"\nlabelled correctly (right and p >= 0.85): whole {acc['whole']['semantic']['labelled_correctly']:.3f}, "
+          f"partial {acc['partial']['semantic']['labelled_correctly']:.3f}")
+    if "clutter" in acc:
+        c = acc["clutter"]
+        kinds = ", ".join(f"{k} {v:.3f}" for k, v in c["rejected_by_kind"].items())
+        print(f"clutter of held-out kinds rejected (p < 0.85): {c['rejected']:.3f} (n={c['n']}; {kinds})")
 
 
 def main(argv=None) -> int:
@@ -105,9 +129,13 @@ def main(argv=None) -> int:
            "width": clf.meta["model"]["width"], "parameters": n_parameters(clf.model),
            "segment_sizes": [len(b) for b in batch]}
     res["ms_per_segment"] = time_batch(clf.predict_batch, batch, args.repeats)
-    x = torch.from_numpy(np.concatenate([clf._prepare(b, "zup", None) for b in batch]))
+    prepared = [clf._prepare(b, "zup", None) for b in batch]
+    x = torch.from_numpy(np.concatenate([p for p, _ in prepared]))
+    size = None
+    if clf.model.n_size:
+        size = torch.from_numpy(np.repeat(np.stack([s for _, s in prepared]), clf.views, axis=0))
     with torch.inference_mode():
-        res["ms_per_segment_network_only"] = time_batch(lambda b: clf.model(b), x, args.repeats)
+        res["ms_per_segment_network_only"] = time_batch(lambda b: clf.model(b, size), x, args.repeats)
     if args.paper:
         paper = fold_batchnorm(PointNet(40, 1.0, tnet_points=None))
         xp = torch.randn(8, 1024, 3)

@@ -15,6 +15,11 @@ With ``views > 1`` every cloud is also seen turned about the vertical by 360 / v
 degrees, each time with a fresh resample, and the probabilities are averaged (test-time
 augmentation; the default is the largest count that keeps a batch of 8 within the 2 ms
 per segment budget on one thread, measured by benchmarks/classify.py).
+
+Weights trained with size features (``n_size`` in the model config) also read how big the
+cloud is, from the first resample, in metres (:func:`semsynth.pointnet.size_features`);
+a cloud whose extents are no furniture's in metres (millimetres, say, or a unit-sphere
+CAD model) is classified by shape alone.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import torch
 
 from . import shapes
 from .errors import InputError
-from .pointnet import PointNet, fold_batchnorm, normalize
+from .pointnet import PointNet, fold_batchnorm, normalize, size_features
 from .shapes.views import ground_to_zup
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
@@ -93,8 +98,9 @@ class Classifier:
             m[i, shapes.SEMANTIC_CLASSES.index(shapes.SEMANTIC_OF[c])] = 1
         self._to_semantic = m
 
-    def _prepare(self, points, frame: str, source: str | None) -> np.ndarray:
-        """(views, points, 3) normalised network inputs of one cloud."""
+    def _prepare(self, points, frame: str, source: str | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """(views, points, 3) normalised network inputs of one cloud, and its (n_size,)
+        size features (None for a model without them)."""
         arr = check_points(points, source)
         if frame == "ground":
             arr = ground_to_zup(arr)
@@ -104,16 +110,19 @@ class Classifier:
         if float(np.ptp(arr[:: max(1, len(arr) // 1000)], axis=0).max()) <= 0 and float(np.ptp(arr, axis=0).max()) <= 0:
             raise InputError("all points are the same point", source)
         out = np.empty((self.views, n, 3), np.float32)
+        size = None
         for v in range(self.views):
             rng = np.random.default_rng(v)  # fixed: the same cloud always gets the same answer
             if len(arr) >= n:
                 sub = arr[rng.choice(len(arr), n, replace=False)]
             else:
                 sub = np.concatenate([arr, arr[rng.choice(len(arr), n - len(arr))]])[rng.permutation(n)]
+            if v == 0 and self.model.n_size:
+                size = size_features(sub).numpy()  # the same resample the network sees
             a = 2 * np.pi * v / self.views
             c, s = np.cos(a), np.sin(a)
             out[v] = normalize(sub @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float32))
-        return out
+        return out, size
 
     def predict(self, points, frame: str = "zup") -> Prediction:
         """Classify one (N, 3) cloud (metres, +z up unless ``frame="ground"``)."""
@@ -125,9 +134,13 @@ class Classifier:
             raise InputError("predict_batch takes a list of (N, 3) clouds; use predict for one cloud")
         if len(clouds) == 0:
             return []
-        x = np.concatenate([self._prepare(c, frame, f"cloud {i}") for i, c in enumerate(clouds)])
+        prepared = [self._prepare(c, frame, f"cloud {i}") for i, c in enumerate(clouds)]
+        x = np.concatenate([p for p, _ in prepared])
+        size = None
+        if self.model.n_size:
+            size = torch.from_numpy(np.repeat(np.stack([s for _, s in prepared]), self.views, axis=0))
         with torch.inference_mode():
-            logits = self.model(torch.from_numpy(x))[0]
+            logits = self.model(torch.from_numpy(x), size)[0]
             prob = torch.softmax(logits, dim=1).numpy()
         prob = prob.reshape(len(clouds), self.views, -1).mean(axis=1)
         out = []

@@ -17,6 +17,15 @@ Two more choices made for speed, both measured in benchmarks/classify.py:
   they cost two thirds of the network.
 
 For inference, :func:`fold_batchnorm` merges every batch norm into the layer before it.
+
+One addition to the paper's network: the unit-sphere normalisation throws away how big a
+segment is, and size is what tells a night stand from a dresser, a stool from a table or a
+bed from a bathtub in a single view (the paper's own pipeline measures height and
+footprint for the same reason). With ``n_size = 4`` the pooled feature is joined by
+:func:`size_features` -- the log of the segment's height and of its two footprint extents
+in metres, plus a flag -- before the classifier head. All zeros means "size unknown"
+(clouds not in metres, such as ModelNet's); training drops the sizes now and then so the
+network also answers without them.
 """
 
 from __future__ import annotations
@@ -34,6 +43,48 @@ def normalize(points: np.ndarray) -> np.ndarray:
     p = p - p.mean(axis=0, keepdims=True)
     r = float(np.sqrt((p**2).sum(axis=1).max()))
     return p / max(r, 1e-6)
+
+
+SIZE_FEATURES = 4  # log height, log major and minor footprint extent, "known" flag
+SIZE_RANGE_M = (0.03, 8.0)  # extents outside this are not furniture in metres: size unknown
+_SIZE_FLOOR_M = 0.02  # log floor: a flat or thin segment still gets a finite feature
+_Q = (0.01, 0.99)  # robust extents: flying pixels and stray points do not stretch them
+
+
+def normalize_with_scale(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`normalize` and the radius it divided by (metres for a metric cloud)."""
+    p = np.asarray(points, dtype=np.float32)
+    p = p - p.mean(axis=0, keepdims=True)
+    r = max(float(np.sqrt((p**2).sum(axis=1).max())), 1e-6)
+    return p / r, r
+
+
+def size_features(points: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """(B, N, 3) or (N, 3) clouds in metres, +z up -> (B, 4) or (4,) size features.
+
+    Height is the 1st-99th percentile spread of z; the footprint extents are the same spread
+    along the principal axes of the horizontal coordinates (closed-form 2 x 2 PCA), so the
+    features do not depend on yaw or position. A cloud whose extents fall outside
+    :data:`SIZE_RANGE_M` gets all zeros (unknown)."""
+    x = torch.as_tensor(points, dtype=torch.float32)
+    single = x.ndim == 2
+    if single:
+        x = x[None]
+    xy = x[..., :2] - x[..., :2].mean(dim=1, keepdim=True)
+    cxx, cyy = (xy[..., 0] ** 2).mean(1), (xy[..., 1] ** 2).mean(1)
+    cxy = (xy[..., 0] * xy[..., 1]).mean(1)
+    theta = 0.5 * torch.atan2(2 * cxy, cxx - cyy)
+    c, s = torch.cos(theta)[:, None], torch.sin(theta)[:, None]  # major axis of the footprint
+    along = xy[..., 0] * c + xy[..., 1] * s
+    across = xy[..., 1] * c - xy[..., 0] * s
+    q = torch.quantile(torch.stack([x[..., 2], along, across], dim=1), torch.tensor(_Q, dtype=x.dtype), dim=2)
+    ext = q[1] - q[0]  # (B, 3): height, major, minor
+    lo, hi = SIZE_RANGE_M
+    known = ((ext[:, 0] >= lo) & (ext[:, 0] <= hi) & (ext[:, 1] >= lo) & (ext[:, 1] <= hi)
+             & (ext[:, 2] <= hi)).to(x.dtype)  # the minor extent may be thin (a wall-hung shelf)
+    feats = torch.cat([torch.log(ext.clamp_min(_SIZE_FLOOR_M)), ext.new_ones(ext.shape[0], 1)], dim=1)
+    feats = feats * known[:, None]
+    return feats[0] if single else feats
 
 
 def _c(channels: int, width: float) -> int:
@@ -87,20 +138,24 @@ class TNet(nn.Module):
 
 
 class PointNet(nn.Module):
-    """PointNet classifier over (B, N, 3) normalised points -> (logits (B, n_classes), A_feat)."""
+    """PointNet classifier over (B, N, 3) normalised points -> (logits (B, n_classes), A_feat).
+
+    With ``n_size > 0`` the forward pass also takes (B, n_size) :func:`size_features`
+    (zeros, "unknown", when left out)."""
 
     def __init__(self, n_classes: int, width: float = 0.25, feature_transform: bool = True,
-                 tnet_points: int | None = 128, dropout: float = 0.3):
+                 tnet_points: int | None = 128, dropout: float = 0.3, n_size: int = 0):
         super().__init__()
         self.config = dict(n_classes=n_classes, width=width, feature_transform=feature_transform,
-                           tnet_points=tnet_points, dropout=dropout)
+                           tnet_points=tnet_points, dropout=dropout, n_size=n_size)
+        self.n_size = n_size
         c64 = _c(64, width)
         self.tnet_points = tnet_points
         self.input_tnet = TNet(3, width)
         self.mlp1 = nn.Sequential(Dense(3, c64), Dense(c64, c64))
         self.feature_tnet = TNet(c64, width) if feature_transform else None
         self.mlp2 = nn.Sequential(Dense(c64, c64), Dense(c64, _c(128, width)), Dense(_c(128, width), _c(1024, width)))
-        self.head = nn.Sequential(Dense(_c(1024, width), _c(512, width)), nn.Dropout(dropout),
+        self.head = nn.Sequential(Dense(_c(1024, width) + n_size, _c(512, width)), nn.Dropout(dropout),
                                   Dense(_c(512, width), _c(256, width)), nn.Dropout(dropout),
                                   nn.Linear(_c(256, width), n_classes))
 
@@ -111,7 +166,7 @@ class PointNet(nn.Module):
         # points arrive in random order (resampled), so the first n are a random subset
         return x[:, :n]
 
-    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def forward(self, x: torch.Tensor, size: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
         t_in = self.input_tnet(self._subset(x))
         x = torch.bmm(x, t_in)
         x = self.mlp1(x)
@@ -120,7 +175,29 @@ class PointNet(nn.Module):
             t_feat = self.feature_tnet(self._subset(x))
             x = torch.bmm(x, t_feat)
         x = self.mlp2(x).amax(dim=1)
+        if self.n_size:
+            if size is None:
+                size = x.new_zeros(x.shape[0], self.n_size)
+            x = torch.cat([x, size], dim=1)
         return self.head(x), t_feat
+
+
+def load_widened(model: PointNet, state: dict) -> None:
+    """Load ``state`` into ``model`` where the model's head takes more inputs (size features
+    added to a model trained without them): the new input columns start at zero, so the
+    warm-started network computes exactly what the old one did."""
+    own = model.state_dict()
+    merged = {}
+    for k, v in state.items():
+        if k in own and own[k].shape != v.shape:
+            if own[k].ndim == 2 and own[k].shape[0] == v.shape[0] and own[k].shape[1] > v.shape[1]:
+                w = torch.zeros_like(own[k])
+                w[:, : v.shape[1]] = v
+                v = w
+            else:
+                raise ValueError(f"cannot load {k}: {tuple(v.shape)} into {tuple(own[k].shape)}")
+        merged[k] = v
+    model.load_state_dict(merged)
 
 
 def feature_transform_regularizer(t: torch.Tensor) -> torch.Tensor:

@@ -71,16 +71,37 @@ def test_batch_equals_single_and_is_deterministic(clf, held_out_whole):
     assert clf.predict_batch([]) == []
 
 
-def test_invariant_to_position_and_scale_and_any_n(clf, held_out_whole):
+def test_invariant_to_position_and_any_n(clf, held_out_whole):
     _, cloud = held_out_whole[3]
     base = clf.predict(cloud)
-    moved = clf.predict(cloud * 1.7 + np.array([4.0, -2.0, 0.5]))
+    moved = clf.predict(cloud + np.array([4.0, -2.0, 0.5]))
     assert moved.label == base.label and moved.prob == pytest.approx(base.prob, abs=1e-4)
     # any N from 50 to 200,000: resampled inside
     rng = np.random.default_rng(0)
     few = clf.predict(cloud[rng.choice(len(cloud), MIN_POINTS, replace=False)])
     many = clf.predict(np.repeat(cloud, 90, axis=0) + rng.normal(0, 0.002, (len(cloud) * 90, 3)))
     assert few.label in shapes.SEMANTIC_CLASSES and many.label == base.label
+
+
+def test_size_is_read_in_metres_and_ignored_in_other_units(clf, held_out_whole):
+    """The shipped model reads the segment's metric size; a cloud in millimetres (or a
+    unit-sphere CAD model) is no furniture's size in metres and is classified by shape alone."""
+    assert clf.model.n_size == 4
+    _, cloud = held_out_whole[5]
+    _, size = clf._prepare(cloud, "zup", None)
+    assert size[3] == 1.0 and 0.1 < np.exp(size[0]) < 3.0  # height in metres
+    _, size_mm = clf._prepare(cloud * 1000, "zup", None)
+    assert (size_mm == 0).all()
+    assert clf.predict(cloud * 1000).label in shapes.SEMANTIC_CLASSES
+    # the trained network uses its size inputs: the same shape, told another size, scores otherwise
+    import torch
+
+    x, size = clf._prepare(cloud, "zup", None)
+    x, size = torch.from_numpy(x), torch.from_numpy(size).expand(len(x), -1)
+    with torch.inference_mode():
+        told = clf.model(x, size)[0]
+        bigger = clf.model(x, size + torch.tensor([0.7, 0.7, 0.7, 0.0]))[0]
+    assert (told - bigger).abs().max() > 0.1
 
 
 def test_ground_frame_input(clf, held_out_whole):
