@@ -3,14 +3,20 @@
 Procedural data (the default) comes from :mod:`semsynth.shapes`: for every fine class,
 meshes of the training styles give the training and validation sets (different seeds),
 and meshes of the held-out styles give the test set, which is only ever reported, never
-used to pick a model (issue #3). Each mesh yields one whole-surface cloud and
+used to pick a model (issue #3). Clutter (:mod:`semsynth.shapes.clutter`: people, lamps,
+bins, curtains, walls, ...) is mixed in with the label :data:`CLUTTER`; its loss is the
+cross-entropy to the uniform distribution ("outlier exposure", Hendrycks et al. 2019), so
+the network learns to give no class a high probability for what is not furniture. Each
+mesh yields one whole-surface cloud and
 ``partial_per_mesh`` simulated single-view scans. The sets are generated once and cached
 as .npz under ``~/.cache/semsynth`` (the key hashes the generator sources and sizes, so a
 changed generator never reuses a stale cache).
 
 The loop is plain PyTorch on the CPU: Adam, cosine learning rate, the paper's
 augmentation (random yaw, jitter sigma 0.01 clipped at 0.05) plus anisotropic scaling,
-a small tilt and point drop-out. ``last.pt`` is written after every epoch (and on Ctrl-C)
+a small tilt and point drop-out. The size features (:func:`semsynth.pointnet.size_features`)
+are measured on the metric cloud (each sample's normalisation radius is stored with it),
+jittered by a few per cent and dropped for a tenth of the samples. ``last.pt`` is written after every epoch (and on Ctrl-C)
 with the optimiser state and the data-order RNG, so ``resume=True`` continues where it
 stopped; ``best.pt`` holds the model with the best validation accuracy.
 """
@@ -31,12 +37,27 @@ import torch.nn.functional as F
 
 from . import fileio, shapes
 from .errors import InputError
-from .pointnet import PointNet, feature_transform_regularizer, normalize
+from .pointnet import (
+    SIZE_FEATURES,
+    PointNet,
+    feature_transform_regularizer,
+    load_widened,
+    normalize_with_scale,
+    size_features,
+)
+from .shapes import clutter
 from .shapes.views import partial_cloud, whole_cloud
 
 STORE_POINTS = 1024  # points kept per sample in the cache; training draws `points` of them each time
 REG_WEIGHT = 1e-3  # feature-transform regulariser weight (PointNet paper, issue #3)
 KIND_NAMES = ("whole", "partial")
+CACHE_FORMAT = "s1"  # bump when the cached arrays change (s1: the normalisation radius is stored)
+SIZE_DROPOUT = 0.1  # share of training samples whose size is hidden, so "unknown" is learnt too
+SIZE_JITTER = 0.05  # log-normal sigma of the overall size (generator ranges are not the world's)
+SIZE_AXIS_JITTER = 0.03  # ... and of each extent on its own
+CLUTTER = -1  # the label of clutter samples (no class: trained towards the uniform distribution)
+OE_WEIGHT = 0.5  # default weight of the outlier-exposure loss (Hendrycks et al., ICLR 2019: lambda = 0.5)
+REJECT_P = 0.85  # the pipeline's probability threshold (paper): clutter under it is rejected
 
 
 @dataclass
@@ -44,12 +65,18 @@ class Dataset:
     """Samples (M, STORE_POINTS, 3) normalised, float16; labels are fine-class indices."""
 
     points: np.ndarray
-    fine: np.ndarray
+    fine: np.ndarray  # fine-class index, or CLUTTER
     kind: np.ndarray  # 0 whole surface, 1 single-view scan
     styles: list[str] = field(default_factory=list)
+    scale: np.ndarray | None = None  # (M,) normalisation radius in metres; None: size unknown (ModelNet)
 
     def __len__(self) -> int:
         return len(self.fine)
+
+    def __add__(self, other: Dataset) -> Dataset:
+        scale = None if self.scale is None or other.scale is None else np.concatenate([self.scale, other.scale])
+        return Dataset(np.concatenate([self.points, other.points]), np.concatenate([self.fine, other.fine]),
+                       np.concatenate([self.kind, other.kind]), self.styles + other.styles, scale)
 
 
 @dataclass
@@ -68,7 +95,12 @@ class TrainConfig:
     train_per_class: int = 1200
     val_per_class: int = 40
     test_per_class: int = 80
-    partial_per_mesh: int = 2
+    partial_per_mesh: int = 3  # single-view scans per mesh: the pipeline only ever sees those
+    size_features: bool = True  # give the head the segment's metric size (see semsynth.pointnet)
+    clutter_train: int = 1500  # clutter meshes in training (about 8 % of the samples, like a frame's share)
+    clutter_val: int = 100
+    clutter_test: int = 200  # of the held-out clutter kinds only
+    oe_weight: float = OE_WEIGHT
     cache_dir: str | None = None
     resume: bool = False
     init_from: str | None = None  # warm start: model weights of a checkpoint, fresh optimiser and schedule
@@ -82,10 +114,13 @@ def cache_dir(path: str | None = None) -> Path:
     return Path(path or os.environ.get("SEMSYNTH_CACHE", Path.home() / ".cache" / "semsynth"))
 
 
-def _source_hash() -> str:
+def _source_hash(clutter_data: bool = False) -> str:
+    """Hash of the generator sources a cached set depends on (furniture sets do not depend
+    on the clutter module, and the other way round)."""
     h = hashlib.sha1()
     for p in sorted(Path(shapes.__file__).parent.glob("*.py")):
-        h.update(p.read_bytes())
+        if (p.name == "clutter.py") == clutter_data or p.name in ("_parts.py", "views.py"):
+            h.update(p.read_bytes())
     return h.hexdigest()[:10]
 
 
@@ -96,24 +131,33 @@ def _resample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarra
     return np.concatenate([points, points[extra]])[rng.permutation(n)]
 
 
-def _make_one(args: tuple) -> tuple[list[np.ndarray], list[int], list[int], list[str]]:
+def _make_one(args: tuple) -> tuple[list[np.ndarray], list[int], list[int], list[str], list[float]]:
     fine_idx, style, seed, partial_per_mesh = args
     rng = np.random.default_rng(seed)
-    mesh = shapes.generate(shapes.FINE_CLASSES[fine_idx], rng, style)
-    out, kinds = [normalize(whole_cloud(mesh, 2048, rng))], [0]
+    if fine_idx == CLUTTER:
+        mesh = clutter.generate(rng, style)
+    else:
+        mesh = shapes.generate(shapes.FINE_CLASSES[fine_idx], rng, style)
+    clouds, kinds = [whole_cloud(mesh, 2048, rng)], [0]
     for _ in range(partial_per_mesh):
         p = partial_cloud(mesh, rng)
         if p is not None:
-            out.append(normalize(p))
+            clouds.append(p)
             kinds.append(1)
-    out = [_resample(p, STORE_POINTS, rng).astype(np.float16) for p in out]
-    return out, [fine_idx] * len(out), kinds, [style] * len(out)
+    out, scales = [], []
+    for c in clouds:
+        # resample in metres first, then normalise: the radius stored is that of the stored points
+        p, r = normalize_with_scale(_resample(c, STORE_POINTS, rng))
+        out.append(p.astype(np.float16))
+        scales.append(r)
+    return out, [fine_idx] * len(out), kinds, [style] * len(out), scales
 
 
 def make_procedural(split: str, per_class: int, partial_per_mesh: int = 2, seed: int = 0,
-                    workers: int = 1, progress: bool = False) -> Dataset:
+                    workers: int = 1, progress: bool = False, clutter_meshes: int = 0) -> Dataset:
     """Generate one split: "train" and "val" draw from the training styles (different seeds),
-    "test" only from the held-out styles."""
+    "test" only from the held-out styles. With ``clutter_meshes`` (and ``per_class`` 0) the
+    split is clutter instead: training kinds for train and val, held-out kinds for test."""
     offset = {"train": 0, "val": 1, "test": 2}[split]
     jobs = []
     for ci, c in enumerate(shapes.FINE_CLASSES):
@@ -121,6 +165,10 @@ def make_procedural(split: str, per_class: int, partial_per_mesh: int = 2, seed:
         for k in range(per_class):
             job_seed = int(np.random.SeedSequence([seed, offset, ci, k]).generate_state(1)[0])
             jobs.append((ci, pool[k % len(pool)], job_seed, partial_per_mesh))
+    kinds = clutter.train_kinds() if split != "test" else list(clutter.HELD_OUT_KINDS)
+    for k in range(clutter_meshes):
+        job_seed = int(np.random.SeedSequence([seed, offset, 1000, k]).generate_state(1)[0])
+        jobs.append((CLUTTER, kinds[k % len(kinds)], job_seed, partial_per_mesh))
     from tqdm import tqdm
 
     if workers > 1:
@@ -131,27 +179,34 @@ def make_procedural(split: str, per_class: int, partial_per_mesh: int = 2, seed:
                                 disable=not progress, desc=f"generate {split}"))
     else:
         results = [_make_one(j) for j in tqdm(jobs, disable=not progress, desc=f"generate {split}")]
-    pts, fine, kind, sty = [], [], [], []
-    for p, f, k, s in results:
+    pts, fine, kind, sty, scale = [], [], [], [], []
+    for p, f, k, s, r in results:
         pts += p
         fine += f
         kind += k
         sty += s
-    return Dataset(np.stack(pts), np.array(fine, np.int64), np.array(kind, np.int8), sty)
+        scale += r
+    return Dataset(np.stack(pts), np.array(fine, np.int64), np.array(kind, np.int8), sty,
+                   np.array(scale, np.float32))
 
 
 def load_or_make(split: str, per_class: int, partial_per_mesh: int, seed: int, cache: str | None,
-                 workers: int = 1, progress: bool = False) -> Dataset:
-    key = f"{split}-{per_class}-{partial_per_mesh}-{seed}-{STORE_POINTS}-{_source_hash()}"
+                 workers: int = 1, progress: bool = False, clutter_meshes: int = 0) -> Dataset:
+    """A cached split of furniture (``per_class`` meshes per class) or, with
+    ``clutter_meshes``, of clutter (then ``per_class`` must be 0)."""
+    if clutter_meshes and per_class:
+        raise ValueError("a cached set holds furniture or clutter, not both")
+    what = f"clutter-{clutter_meshes}" if clutter_meshes else str(per_class)
+    key = f"{split}-{what}-{partial_per_mesh}-{seed}-{STORE_POINTS}-{CACHE_FORMAT}-{_source_hash(bool(clutter_meshes))}"
     path = cache_dir(cache) / f"procedural-{key}.npz"
     if path.exists():
         z = np.load(path, allow_pickle=False)
-        return Dataset(z["points"], z["fine"], z["kind"], z["styles"].tolist())
-    ds = make_procedural(split, per_class, partial_per_mesh, seed, workers, progress)
+        return Dataset(z["points"], z["fine"], z["kind"], z["styles"].tolist(), z["scale"])
+    ds = make_procedural(split, per_class, partial_per_mesh, seed, workers, progress, clutter_meshes)
     import io
 
     buf = io.BytesIO()
-    np.savez(buf, points=ds.points, fine=ds.fine, kind=ds.kind, styles=np.array(ds.styles))
+    np.savez(buf, points=ds.points, fine=ds.fine, kind=ds.kind, styles=np.array(ds.styles), scale=ds.scale)
     fileio.write_bytes(path, buf.getvalue())
     return ds
 
@@ -181,6 +236,22 @@ def augment(x: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
     return x + noise
 
 
+def batch_sizes(x: torch.Tensor, scale: np.ndarray | None, idx: np.ndarray, gen: torch.Generator | None) -> torch.Tensor:
+    """(B, SIZE_FEATURES) size features of the drawn (normalised) points ``x``, measured in
+    metres; with ``gen`` (training) jittered and sometimes dropped. Zeros if ``scale`` is None."""
+    if scale is None:
+        return torch.zeros(x.shape[0], SIZE_FEATURES)
+    r = torch.from_numpy(scale[idx].astype(np.float32))[:, None, None]
+    feats = size_features(x * r)
+    if gen is not None:
+        b = x.shape[0]
+        known = feats[:, 3:] > 0
+        shift = torch.randn(b, 1, generator=gen) * SIZE_JITTER + torch.randn(b, 3, generator=gen) * SIZE_AXIS_JITTER
+        feats = torch.cat([feats[:, :3] + shift * known, feats[:, 3:]], dim=1)
+        feats = feats * (torch.rand(b, 1, generator=gen) >= SIZE_DROPOUT)
+    return feats
+
+
 def _batch_points(ds_points: np.ndarray, idx: np.ndarray, n: int, gen: torch.Generator,
                   dropout: bool) -> torch.Tensor:
     """Draw ``n`` of the stored points per sample (random order); with ``dropout`` up to half
@@ -205,16 +276,23 @@ def semantic_matrix() -> torch.Tensor:
     return m
 
 
-def loss_fn(logits: torch.Tensor, t_feat: torch.Tensor | None, y: torch.Tensor, classes: str) -> torch.Tensor:
+def loss_fn(logits: torch.Tensor, t_feat: torch.Tensor | None, y: torch.Tensor, classes: str,
+            oe_weight: float = OE_WEIGHT) -> torch.Tensor:
     """Fine cross-entropy plus the semantic one (log of the summed fine probabilities):
-    the semantic label is what the pins show, so its probability is trained directly."""
+    the semantic label is what the pins show, so its probability is trained directly.
+    Clutter samples (``y == CLUTTER``) get the cross-entropy to the uniform distribution
+    instead, at both levels; each counts ``oe_weight`` times a furniture sample (a mean over
+    the whole batch, so a batch with few clutter samples is not dominated by them)."""
+    logp = F.log_softmax(logits, dim=1)
+    known = y != CLUTTER
+    yk = y[known]
     if classes == "fine":
-        logp = F.log_softmax(logits, dim=1)
-        loss = F.nll_loss(logp, y)
         sem_logp = torch.logsumexp(logp[:, :, None] + torch.log(semantic_matrix()[None] + 1e-12), dim=1)
-        loss = loss + F.nll_loss(sem_logp, SEM_INDEX[y])
+        total = F.nll_loss(logp[known], yk, reduction="sum") + F.nll_loss(sem_logp[known], SEM_INDEX[yk], reduction="sum")
+        total = total + oe_weight * -(logp[~known].mean(1).sum() + sem_logp[~known].mean(1).sum())
     else:
-        loss = F.cross_entropy(logits, y)
+        total = F.nll_loss(logp[known], yk, reduction="sum") + oe_weight * -logp[~known].mean(1).sum()
+    loss = total / len(y)
     if t_feat is not None:
         loss = loss + REG_WEIGHT * feature_transform_regularizer(t_feat)
     return loss
@@ -225,16 +303,18 @@ SEM_INDEX = torch.tensor([shapes.SEMANTIC_CLASSES.index(shapes.SEMANTIC_OF[c]) f
 
 @torch.inference_mode()
 def predict_dataset(model: PointNet, ds: Dataset, points: int, batch: int = 64) -> np.ndarray:
-    """Class probabilities (M, n_classes) with a fixed subsample (seed 0), no augmentation."""
+    """Class probabilities (M, n_classes) with a fixed subsample (seed 0), no augmentation
+    (sizes, if the model takes them, measured on the same subsample)."""
     model.eval()
     gen = torch.Generator().manual_seed(0)
     out = []
     for i in range(0, len(ds), batch):
         idx = np.arange(i, min(i + batch, len(ds)))
         x = _batch_points(ds.points, idx, points, gen, dropout=False)
+        size = batch_sizes(x, ds.scale, idx, None) if model.n_size else None
         x = x - x.mean(dim=1, keepdim=True)  # as the classifier does: normalise the drawn subset
         x = x / x.norm(dim=2).amax(dim=1).clamp_min(1e-6)[:, None, None]
-        out.append(torch.softmax(model(x)[0], dim=1).numpy())
+        out.append(torch.softmax(model(x, size)[0], dim=1).numpy())
     return np.concatenate(out) if out else np.zeros((0, model.config["n_classes"]))
 
 
@@ -253,20 +333,32 @@ def class_report(y_true: np.ndarray, y_pred: np.ndarray, names: tuple[str, ...])
 
 
 def evaluate(model: PointNet, ds: Dataset, points: int, classes: str) -> dict:
-    """Reports for semantic (and fine) labels on all, whole-only and partial-only samples."""
+    """Reports for semantic (and fine) labels on all, whole-only and partial-only furniture
+    samples; for clutter, the share rejected (top semantic probability under REJECT_P)."""
     prob = predict_dataset(model, ds, points)
-    sem_true = SEM_INDEX[torch.from_numpy(ds.fine)].numpy()
+    furniture = ds.fine != CLUTTER
+    sem_true = SEM_INDEX[torch.from_numpy(np.where(furniture, ds.fine, 0))].numpy()
     if classes == "fine":
         fine_pred = prob.argmax(1)
-        sem_pred = (prob @ semantic_matrix().numpy()).argmax(1)
+        sem_prob = prob @ semantic_matrix().numpy()
     else:
         fine_pred = None
-        sem_pred = prob.argmax(1)
+        sem_prob = prob
+    sem_pred = sem_prob.argmax(1)
+    top = sem_prob.max(1)
     out = {}
-    for name, mask in (("all", np.ones(len(ds), bool)), ("whole", ds.kind == 0), ("partial", ds.kind == 1)):
+    if (~furniture).any():
+        out["clutter"] = {"rejected": float((top[~furniture] < REJECT_P).mean()), "n": int((~furniture).sum()),
+                          "rejected_by_kind": {k: float((top[~furniture & (np.array(ds.styles) == k)] < REJECT_P).mean())
+                                               for k in sorted({s for s, f in zip(ds.styles, furniture, strict=True)
+                                                                if not f})}}
+    for name, mask in (("all", furniture), ("whole", furniture & (ds.kind == 0)),
+                       ("partial", furniture & (ds.kind == 1))):
         if not mask.any():
             continue
         rep = {"semantic": class_report(sem_true[mask], sem_pred[mask], shapes.SEMANTIC_CLASSES)}
+        # labelled as the pipeline labels: right and above the threshold
+        rep["semantic"]["labelled_correctly"] = float(((sem_pred == sem_true) & (top >= REJECT_P))[mask].mean())
         if fine_pred is not None:
             rep["fine"] = class_report(ds.fine[mask], fine_pred[mask], shapes.FINE_CLASSES)
         out[name] = rep
@@ -306,8 +398,15 @@ def save_confusion_png(report: dict, path: Path, title: str) -> None:
 def _datasets(cfg: TrainConfig) -> tuple[Dataset, Dataset, Dataset]:
     if cfg.data == "procedural":
         args = (cfg.partial_per_mesh, cfg.seed, cfg.cache_dir, cfg.workers, cfg.progress)
-        return (load_or_make("train", cfg.train_per_class, *args), load_or_make("val", cfg.val_per_class, *args),
-                load_or_make("test", cfg.test_per_class, *args))
+        sets = []
+        for split, n, n_clutter in (("train", cfg.train_per_class, cfg.clutter_train),
+                                    ("val", cfg.val_per_class, cfg.clutter_val),
+                                    ("test", cfg.test_per_class, cfg.clutter_test)):
+            ds = load_or_make(split, n, *args)
+            if n_clutter:
+                ds = ds + load_or_make(split, 0, *args, clutter_meshes=n_clutter)
+            sets.append(ds)
+        return tuple(sets)
     if cfg.data == "modelnet":
         from .modelnet import load_modelnet_split
 
@@ -347,8 +446,10 @@ def train(cfg: TrainConfig) -> TrainResult:
     if len(train_ds) < cfg.batch_size:
         raise InputError(f"only {len(train_ds)} training samples for a batch of {cfg.batch_size}")
     n_out = len(shapes.FINE_CLASSES) if cfg.classes == "fine" else len(shapes.SEMANTIC_CLASSES)
-    y_all = train_ds.fine if cfg.classes == "fine" else SEM_INDEX[torch.from_numpy(train_ds.fine)].numpy()
-    model = PointNet(n_out, cfg.width, tnet_points=cfg.tnet_points)
+    y_all = train_ds.fine if cfg.classes == "fine" else np.where(
+        train_ds.fine == CLUTTER, CLUTTER, SEM_INDEX[torch.from_numpy(np.maximum(train_ds.fine, 0))].numpy())
+    model = PointNet(n_out, cfg.width, tnet_points=cfg.tnet_points,
+                     n_size=SIZE_FEATURES if cfg.size_features and train_ds.scale is not None else 0)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     steps_per_epoch = len(train_ds) // cfg.batch_size
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs * steps_per_epoch, eta_min=cfg.lr * 0.01)
@@ -357,7 +458,7 @@ def train(cfg: TrainConfig) -> TrainResult:
     last = out / "last.pt"
     if cfg.init_from and not (cfg.resume and last.exists()):
         init = torch.load(cfg.init_from, map_location="cpu", weights_only=False)
-        model.load_state_dict(init["model"])
+        load_widened(model, {k: v.float() for k, v in init["model"].items()})
     if cfg.resume and last.exists():
         ck = torch.load(last, weights_only=False)
         model.load_state_dict(ck["model"])
@@ -372,7 +473,8 @@ def train(cfg: TrainConfig) -> TrainResult:
 
     meta = dict(config=asdict(cfg), classes=list(shapes.FINE_CLASSES if cfg.classes == "fine"
                                                 else shapes.SEMANTIC_CLASSES), model=model.config,
-                held_out_styles={k: list(v) for k, v in shapes.HELD_OUT.items()}, generator=_source_hash())
+                held_out_styles={k: list(v) for k, v in shapes.HELD_OUT.items()}, generator=_source_hash(),
+                clutter_held_out=list(clutter.HELD_OUT_KINDS), clutter_generator=_source_hash(True))
 
     def checkpoint(epoch: int) -> None:
         buf = {"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
@@ -390,10 +492,12 @@ def train(cfg: TrainConfig) -> TrainResult:
                        leave=False)
             for step in bar:
                 idx = np.sort(perm[step * cfg.batch_size:(step + 1) * cfg.batch_size])
-                x = augment(_batch_points(train_ds.points, idx, cfg.points, gen, dropout=True), gen)
+                x = _batch_points(train_ds.points, idx, cfg.points, gen, dropout=True)
+                size = batch_sizes(x, train_ds.scale, idx, gen) if model.n_size else None
+                x = augment(x, gen)
                 y = torch.from_numpy(y_all[idx])
-                logits, t_feat = model(x)
-                loss = loss_fn(logits, t_feat, y, cfg.classes)
+                logits, t_feat = model(x, size)
+                loss = loss_fn(logits, t_feat, y, cfg.classes, cfg.oe_weight)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()

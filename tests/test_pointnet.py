@@ -8,8 +8,17 @@ import pytest
 import torch
 
 from semsynth.errors import InputError
-from semsynth.pointnet import PointNet, feature_transform_regularizer, fold_batchnorm, n_parameters, normalize
-from semsynth.train import TrainConfig, augment, class_report, train
+from semsynth.pointnet import (
+    PointNet,
+    feature_transform_regularizer,
+    fold_batchnorm,
+    load_widened,
+    n_parameters,
+    normalize,
+    normalize_with_scale,
+    size_features,
+)
+from semsynth.train import TrainConfig, augment, batch_sizes, class_report, load_or_make, train
 
 
 def test_forward_shapes_and_identity_start():
@@ -78,6 +87,100 @@ def test_augment_keeps_unit_sphere_and_z_roughly_up():
     assert (y[..., 2].std(1) > y[..., 0].std(1)).all()
 
 
+def _box(rng, dims, n=4000):
+    """Points on the faces of a dims = (x, y, z) box, +z up."""
+    p = rng.random((n, 3)) * dims
+    face = rng.integers(0, 3, n)
+    p[np.arange(n), face] = rng.integers(0, 2, n) * np.asarray(dims)[face]
+    return p
+
+
+def test_size_features_measure_height_and_footprint_in_metres():
+    rng = np.random.default_rng(0)
+    box = _box(rng, (1.6, 0.5, 0.8))
+    f = size_features(box).numpy()
+    assert f[3] == 1.0  # known
+    assert np.exp(f[:3]) == pytest.approx([0.8, 1.6, 0.5], rel=0.05)  # height, major, minor
+    # the same box turned about the vertical and moved: the same features
+    a = 0.9
+    rot = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    assert size_features(box @ rot.T + [3.0, -7.0, 0.4]).numpy() == pytest.approx(f, abs=0.03)
+    # batched equals one by one
+    both = size_features(torch.from_numpy(np.stack([box, box * 0.5])).float())
+    assert torch.allclose(both[0], torch.from_numpy(f), atol=1e-5)
+    assert np.exp(both[1, :3].numpy()) == pytest.approx([0.4, 0.8, 0.25], rel=0.05)
+
+
+@pytest.mark.parametrize("units", [1000.0, 100.0, 1e-3])
+def test_size_features_unknown_when_not_furniture_in_metres(units):
+    box = _box(np.random.default_rng(1), (0.5, 0.5, 0.45)) * units  # a stool in mm, cm, or shrunk
+    assert (size_features(box) == 0).all()
+
+
+def test_size_features_change_the_answer_and_warm_start_is_exact():
+    torch.manual_seed(2)
+    old = PointNet(14, width=0.125).eval()
+    new = PointNet(14, width=0.125, n_size=4).eval()
+    load_widened(new, old.state_dict())
+    x = torch.randn(3, 128, 3)
+    size = torch.randn(3, 4)
+    with torch.no_grad():
+        # the new size inputs start with zero weights: the widened model is the old one
+        assert torch.allclose(old(x)[0], new(x, size)[0], atol=1e-5)
+        assert torch.allclose(new(x)[0], new(x, torch.zeros(3, 4))[0])
+        new.head[0].linear.weight[:, -4:] = 1.0
+        assert not torch.allclose(new(x, size)[0], new(x)[0])
+    with pytest.raises(ValueError, match="cannot load"):
+        load_widened(PointNet(14, width=0.25), old.state_dict())
+
+
+def test_cached_samples_keep_their_metric_size(tiny_cfg):
+    ds = load_or_make("val", 1, 1, 0, tiny_cfg["cache_dir"])
+    assert ds.scale is not None and ds.scale.shape == (len(ds),) and (ds.scale > 0.1).all()
+    again = load_or_make("val", 1, 1, 0, tiny_cfg["cache_dir"])  # from the cache
+    assert np.array_equal(again.scale, ds.scale)
+    idx = np.arange(len(ds))
+    x = torch.from_numpy(ds.points.astype(np.float32))
+    f = batch_sizes(x, ds.scale, idx, None)
+    metric = ds.points.astype(np.float32) * ds.scale[:, None, None]
+    assert torch.allclose(f, size_features(torch.from_numpy(metric)), atol=1e-4)
+    assert (f[:, 3] == 1).all()  # every generated piece of furniture is furniture-sized
+    # training jitters the sizes a little and hides them now and then
+    g = batch_sizes(x, ds.scale, idx, torch.Generator().manual_seed(0))
+    shown = g[:, 3] == 1
+    assert torch.allclose(g[shown, :3], f[shown, :3], atol=0.3) and (g[~shown] == 0).all()
+    assert batch_sizes(x, None, idx, None).abs().sum() == 0  # ModelNet: size unknown
+    p, r = normalize_with_scale(metric[0])
+    assert np.isclose(np.linalg.norm(p, axis=1).max(), 1.0) and r > 0
+
+
+def test_outlier_exposure_loss_wants_the_uniform_distribution():
+    from semsynth.train import CLUTTER, loss_fn
+
+    y = torch.tensor([CLUTTER, CLUTTER])
+    uniform = torch.zeros(2, 14)
+    peaked = torch.zeros(2, 14)
+    peaked[:, 3] = 8.0
+    assert loss_fn(uniform, None, y, "fine") < loss_fn(peaked, None, y, "fine")
+    assert loss_fn(uniform[:, :6], None, y, "semantic") < loss_fn(peaked[:, :6], None, y, "semantic")
+    # furniture samples are unchanged by clutter in the batch: a right answer costs little
+    mixed = torch.tensor([3, CLUTTER])
+    right = torch.zeros(2, 14)
+    right[0, 3] = 8.0
+    assert loss_fn(right, None, mixed, "fine") < loss_fn(right.roll(1, dims=1), None, mixed, "fine")
+    assert torch.isfinite(loss_fn(right, None, torch.tensor([3, 5]), "fine"))
+
+
+def test_cached_sets_hold_furniture_or_clutter(tiny_cfg):
+    from semsynth.train import CLUTTER
+
+    ds = load_or_make("test", 0, 1, 0, tiny_cfg["cache_dir"], clutter_meshes=4)
+    assert (ds.fine == CLUTTER).all() and len(ds) >= 4
+    assert {"plant", "leaning_board"} == set(ds.styles)  # the test set: held-out kinds only
+    with pytest.raises(ValueError):
+        load_or_make("test", 2, 1, 0, tiny_cfg["cache_dir"], clutter_meshes=4)
+
+
 def test_class_report():
     rep = class_report(np.array([0, 0, 1, 1]), np.array([0, 1, 1, 1]), ("a", "b"))
     assert rep["accuracy"] == 0.75 and rep["per_class"]["a"]["recall"] == 0.5
@@ -89,7 +192,7 @@ def tiny_cfg(tmp_path_factory):
     root = tmp_path_factory.mktemp("train")
     return dict(out_dir=str(root / "run"), epochs=2, points=64, width=0.125, train_per_class=4, val_per_class=2,
                 test_per_class=2, partial_per_mesh=1, cache_dir=str(root / "cache"), progress=False, threads=1,
-                batch_size=8)
+                batch_size=8, clutter_train=8, clutter_val=4, clutter_test=4)
 
 
 def test_train_writes_checkpoints_and_metrics_then_resumes(tiny_cfg):
@@ -106,6 +209,12 @@ def test_train_writes_checkpoints_and_metrics_then_resumes(tiny_cfg):
     assert metrics["test"]["whole"]["fine"]["n"] == 28  # 14 classes x 2 held-out meshes, one whole cloud each
     # the test set holds held-out styles only; train and val never do
     assert metrics["meta"]["held_out_styles"]["chair"]
+    # clutter: scored by how much of it is rejected, test on the held-out kinds only
+    clut = metrics["test"]["clutter"]
+    assert clut["n"] == 8 and 0.0 <= clut["rejected"] <= 1.0
+    assert set(clut["rejected_by_kind"]) == set(metrics["meta"]["clutter_held_out"])
+    assert set(metrics["val"]["clutter"]["rejected_by_kind"]).isdisjoint(metrics["meta"]["clutter_held_out"])
+    assert 0.0 <= rep["labelled_correctly"] <= rep["accuracy"]
     # resume: two more epochs continue the history instead of starting over
     res2 = train(TrainConfig(**{**tiny_cfg, "epochs": 4, "resume": True}))
     log = [json.loads(ln) for ln in (out / "train_log.jsonl").read_text().splitlines()]
@@ -131,10 +240,12 @@ def test_train_command(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setenv("SEMSYNTH_CACHE", str(tmp_path / "cache"))
     args = ["train", "--out", str(tmp_path / "run"), "--epochs", "1", "--points", "32", "--width", "0.125",
-            "--train-per-class", "2", "--val-per-class", "1", "--test-per-class", "1", "--batch-size", "4"]
+            "--train-per-class", "2", "--val-per-class", "1", "--test-per-class", "1", "--batch-size", "4",
+            "--clutter-train", "2", "--clutter-val", "1", "--clutter-test", "2"]
     assert main(args + ["--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["epochs_done"] == 1 and set(out["test"]) == {"all", "whole", "partial"}
+    assert out["epochs_done"] == 1 and set(out["test"]) == {"all", "whole", "partial", "clutter"}
+    assert 0.0 <= out["test"]["clutter"]["rejected"] <= 1.0
     assert (tmp_path / "run" / "metrics.json").exists()
     assert main(["train", "--out", str(tmp_path / "r2"), "--data", "modelnet"]) == 2  # PATH missing
     assert main(["train", "--out", str(tmp_path / "r3"), "--data", "modelnet", str(tmp_path / "nowhere")]) == 2

@@ -6,6 +6,7 @@ import pytest
 
 from semsynth import shapes
 from semsynth.errors import InputError
+from semsynth.shapes import clutter
 from semsynth.shapes.views import ScanParams, ground_to_zup, partial_cloud, whole_cloud, zup_to_ground
 
 # (min, max) overall height in metres per class (design-guide ranges plus props on top)
@@ -112,3 +113,21 @@ def test_partial_cloud_sees_one_side_with_noise_and_floor_cut():
         assert np.linalg.norm(g[:, [0, 2]].mean(0)) > 0.08
     # the view direction is random: clouds differ
     assert not np.allclose(clouds[0].mean(0), clouds[1].mean(0))
+
+
+@pytest.mark.parametrize("kind", clutter.KINDS)
+def test_clutter_kinds_stand_on_the_floor_and_scan(kind):
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        m = clutter.generate(rng, kind)
+        lo, hi = m.bounds
+        assert abs(lo[1]) < 1e-9 and abs(lo[0] + hi[0]) < 1e-9 and abs(lo[2] + hi[2]) < 1e-9
+        assert 0.05 < hi[1] < 2.8 and m.metadata == {"fine_class": "clutter", "style": kind}
+    assert partial_cloud(m, rng) is not None
+
+
+def test_clutter_split_and_bad_kind():
+    assert set(clutter.HELD_OUT_KINDS) < set(clutter.KINDS)
+    assert set(clutter.train_kinds()).isdisjoint(clutter.HELD_OUT_KINDS)
+    with pytest.raises(ValueError):
+        clutter.generate(np.random.default_rng(0), "sofa")

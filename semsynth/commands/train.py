@@ -18,14 +18,19 @@ def run(args: argparse.Namespace) -> int:
                       points=args.points, width=args.width, batch_size=args.batch_size, seed=args.seed,
                       train_per_class=args.train_per_class, resume=args.resume, threads=args.threads,
                       init_from=args.init_from, val_per_class=args.val_per_class, test_per_class=args.test_per_class,
-                      max_minutes=args.max_minutes, progress=not args.json, cache_dir=args.cache_dir)
+                      max_minutes=args.max_minutes, progress=not args.json, cache_dir=args.cache_dir,
+                      lr=args.lr, partial_per_mesh=args.partial_per_mesh, size_features=not args.no_size_features,
+                      clutter_train=args.clutter_train, clutter_val=args.clutter_val, clutter_test=args.clutter_test,
+                      oe_weight=args.oe_weight)
     res = train(cfg)
     test = res.metrics["test"]
     summary = {
         "out_dir": str(res.out_dir), "epochs_done": res.epochs_done, "best_val_semantic": res.best_val_accuracy,
         "samples_per_s": res.samples_per_s, "epoch_s": res.epoch_s,
-        "test": {kind: {lvl: rep["accuracy"] for lvl, rep in test[kind].items()} for kind in test},
+        "test": {kind: {lvl: rep["accuracy"] for lvl, rep in test[kind].items()} for kind in test if kind != "clutter"},
     }
+    if "clutter" in test:
+        summary["test"]["clutter"] = {"rejected": test["clutter"]["rejected"]}
     if args.json:
         emit_json(summary)
     else:
@@ -33,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
               f"best validation semantic accuracy {res.best_val_accuracy:.3f}")
         for kind, levels in summary["test"].items():
             print(f"held-out test {kind}: " + ", ".join(f"{k} {v:.3f}" for k, v in levels.items()))
+        # (clutter: the share whose top probability stays under the pipeline's threshold)
         print(f"wrote best.pt, last.pt, metrics.json and confusion PNGs to {res.out_dir}")
     return 0
 
@@ -48,6 +54,16 @@ def register(sub) -> None:
     p.add_argument("--points", type=int, default=384, help="points per cloud (default 384)")
     p.add_argument("--width", type=float, default=0.25, help="layer width multiplier (1 = the paper's PointNet)")
     p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate, cosine-annealed (default 1e-3)")
+    p.add_argument("--partial-per-mesh", type=int, default=3, help="single-view scans per procedural mesh")
+    p.add_argument("--clutter-train", type=int, default=1500,
+                   help="clutter meshes (people, lamps, walls, ...) trained towards 'no class' (0: none)")
+    p.add_argument("--clutter-val", type=int, default=100, help="clutter meshes in validation")
+    p.add_argument("--clutter-test", type=int, default=200, help="clutter meshes of the held-out kinds in the test")
+    p.add_argument("--oe-weight", type=float, default=0.5,
+                   help="weight of a clutter sample's loss (towards uniform) against a furniture sample's")
+    p.add_argument("--no-size-features", action="store_true",
+                   help="shape only: do not give the network the segment's size in metres")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--train-per-class", type=int, default=1200, help="procedural training meshes per class")
     p.add_argument("--val-per-class", type=int, default=40, help="validation meshes per class (training styles)")
