@@ -110,6 +110,21 @@ def print_table(acc: dict) -> None:
         print(f"clutter of held-out kinds rejected (p < 0.85): {c['rejected']:.3f} (n={c['n']}; {kinds})")
 
 
+def markdown_tables(acc: dict) -> str:
+    """The model card's per-class tables (docs/MODEL_CARD.md) from :func:`accuracy_table`."""
+    lines = []
+    for level in ("semantic", "fine"):
+        lines += [f"| {level} class | whole P | whole R | partial P | partial R |", "|---|---|---|---|---|"]
+        for n in acc["whole"][level]["labels"]:
+            w, p = acc["whole"][level]["per_class"][n], acc["partial"][level]["per_class"][n]
+            f = lambda v: "-" if v is None else f"{v:.3f}"
+            lines.append(f"| {n} | {f(w['precision'])} | {f(w['recall'])} | {f(p['precision'])} | {f(p['recall'])} |")
+        lines.append(f"| **accuracy** | **{acc['whole'][level]['accuracy']:.3f}** | n = {acc['whole'][level]['n']} "
+                     f"| **{acc['partial'][level]['accuracy']:.3f}** | n = {acc['partial'][level]['n']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=50)
@@ -118,22 +133,24 @@ def main(argv=None) -> int:
     ap.add_argument("--paper", action="store_true", help="also time the paper-size model (slow)")
     ap.add_argument("--views", type=int, default=None, help="test-time views (default: the classifier's)")
     ap.add_argument("--json", default=None, help="write the results here")
+    ap.add_argument("--markdown", action="store_true", help="with --accuracy: also the model card's tables")
+    ap.add_argument("--weights", default=None, help="a weights file or checkpoint instead of the shipped one")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    from semsynth.classify import load_default
+    from semsynth.classify import load, load_default
     from semsynth.pointnet import PointNet, fold_batchnorm, n_parameters
 
-    clf = load_default(views=args.views) if args.views else load_default()
+    kw = {"views": args.views} if args.views else {}
+    clf = load(args.weights, **kw) if args.weights else load_default(**kw)
     batch = segments(8)
     res = {"threads": torch.get_num_threads(), "batch": len(batch), "points": clf.points, "views": clf.views,
            "width": clf.meta["model"]["width"], "parameters": n_parameters(clf.model),
            "segment_sizes": [len(b) for b in batch]}
     res["ms_per_segment"] = time_batch(clf.predict_batch, batch, args.repeats)
-    prepared = [clf._prepare(b, "zup", None) for b in batch]
-    x = torch.from_numpy(np.concatenate([p for p, _ in prepared]))
+    x = torch.from_numpy(np.concatenate([clf._prepare(b, "zup", None)[0] for b in batch]))
     size = None
     if clf.model.n_size:
-        size = torch.from_numpy(np.repeat(np.stack([s for _, s in prepared]), clf.views, axis=0))
+        size = torch.from_numpy(clf.size_features(batch)).repeat_interleave(clf.views, dim=0)
     with torch.inference_mode():
         res["ms_per_segment_network_only"] = time_batch(lambda b: clf.model(b, size), x, args.repeats)
     if args.paper:
@@ -150,6 +167,8 @@ def main(argv=None) -> int:
     if args.accuracy:
         res["accuracy"] = accuracy_table(clf, args.per_class)
         print_table(res["accuracy"])
+        if args.markdown:
+            print("\n" + markdown_tables(res["accuracy"]))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(res, fh, indent=2)

@@ -59,7 +59,7 @@ def test_held_out_partial_accuracy(clf):
             clouds.append(p)
             truth.append(shapes.SEMANTIC_OF[fine])
     acc = np.mean([p.label == t for p, t in zip(clf.predict_batch(clouds), truth, strict=True)])
-    assert acc >= 0.8, acc  # the shipped weights: 0.86 on the 2,240 held-out partial clouds
+    assert acc >= 0.85, acc  # the shipped weights: 0.93 on the 3,360 held-out partial clouds (0.91 here)
 
 
 def test_batch_equals_single_and_is_deterministic(clf, held_out_whole):
@@ -88,16 +88,15 @@ def test_size_is_read_in_metres_and_ignored_in_other_units(clf, held_out_whole):
     unit-sphere CAD model) is no furniture's size in metres and is classified by shape alone."""
     assert clf.model.n_size == 4
     _, cloud = held_out_whole[5]
-    _, size = clf._prepare(cloud, "zup", None)
+    size, size_mm = clf.size_features([cloud, cloud * 1000])
     assert size[3] == 1.0 and 0.1 < np.exp(size[0]) < 3.0  # height in metres
-    _, size_mm = clf._prepare(cloud * 1000, "zup", None)
     assert (size_mm == 0).all()
     assert clf.predict(cloud * 1000).label in shapes.SEMANTIC_CLASSES
     # the trained network uses its size inputs: the same shape, told another size, scores otherwise
     import torch
 
-    x, size = clf._prepare(cloud, "zup", None)
-    x, size = torch.from_numpy(x), torch.from_numpy(size).expand(len(x), -1)
+    x = torch.from_numpy(clf._prepare(cloud, "zup", None)[0])
+    size = torch.from_numpy(size).expand(len(x), -1)
     with torch.inference_mode():
         told = clf.model(x, size)[0]
         bigger = clf.model(x, size + torch.tensor([0.7, 0.7, 0.7, 0.0]))[0]
@@ -153,6 +152,22 @@ def test_real_chair_segment(clf, real_depth_path):
     chair = max(cands, key=lambda s: s.n_points)
     pred = clf.predict(chair.points, frame="ground")
     assert pred.label == "sit" and pred.prob > 0.85, pred
+
+
+def test_real_frame_has_no_false_labels(real_depth_path):
+    """Besides the chair, the real frame holds a wall, curtains and floor clutter: none of
+    them may be drawn as furniture (the shape-only model labelled three of them: a desk, a
+    sofa and stairs). The clutter-trained model leaves them below the threshold, wall
+    included, without help from the cut-by-the-image-top rule."""
+    from semsynth.camera import Camera
+    from semsynth.pipeline import Pipeline
+
+    res = Pipeline(camera=Camera.preset("kinect1")).run(real_depth_path)
+    labelled = [s for s in res.scene["segments"] if s["label"] is not None]
+    assert len(labelled) == 1 and labelled[0]["label"] == "sit", labelled
+    assert 0.6 < labelled[0]["height_m"] < 1.1
+    wall = max(res.scene["segments"], key=lambda s: s["n_points"])
+    assert wall["height_m"] > 1.4 and wall["prob"] < 0.85  # rejected by the network itself
 
 
 def test_cli_classify(tmp_path, capsys, held_out_whole):
