@@ -16,8 +16,8 @@ The loop is plain PyTorch on the CPU: Adam, cosine learning rate, the paper's
 augmentation (random yaw, jitter sigma 0.01 clipped at 0.05) plus anisotropic scaling,
 a small tilt and point drop-out. The size features (:func:`semsynth.pointnet.size_features`)
 are measured on the metric cloud (each sample's normalisation radius is stored with it),
-jittered by a few per cent and dropped for a tenth of the samples. ``last.pt`` is written after every epoch (and on Ctrl-C)
-with the optimiser state and the data-order RNG, so ``resume=True`` continues where it
+jittered by a few per cent and dropped for a tenth of the samples. ``last.pt`` is written
+after every epoch (and on Ctrl-C) with the optimiser state and the data-order RNG, so ``resume=True`` continues where it
 stopped; ``best.pt`` holds the model with the best validation accuracy.
 """
 
@@ -348,10 +348,10 @@ def evaluate(model: PointNet, ds: Dataset, points: int, classes: str) -> dict:
     top = sem_prob.max(1)
     out = {}
     if (~furniture).any():
-        out["clutter"] = {"rejected": float((top[~furniture] < REJECT_P).mean()), "n": int((~furniture).sum()),
-                          "rejected_by_kind": {k: float((top[~furniture & (np.array(ds.styles) == k)] < REJECT_P).mean())
-                                               for k in sorted({s for s, f in zip(ds.styles, furniture, strict=True)
-                                                                if not f})}}
+        rejected = top[~furniture] < REJECT_P
+        kinds = np.array(ds.styles)[~furniture]
+        out["clutter"] = {"rejected": float(rejected.mean()), "n": len(rejected),
+                          "rejected_by_kind": {k: float(rejected[kinds == k].mean()) for k in sorted(set(kinds))}}
     for name, mask in (("all", furniture), ("whole", furniture & (ds.kind == 0)),
                        ("partial", furniture & (ds.kind == 1))):
         if not mask.any():

@@ -235,6 +235,22 @@ def test_train_bad_config(tmp_path):
         train(TrainConfig(out_dir=str(tmp_path), data="shapenet"))
 
 
+def test_train_command_defaults_are_the_config_defaults():
+    """The CLI repeats TrainConfig's defaults (so that `semsynth --help` need not import
+    torch); they must not drift apart."""
+    from dataclasses import fields
+
+    from semsynth.cli import build_parser
+
+    args = vars(build_parser().parse_args(["train", "--out", "x"]))
+    args["data"] = args["data"][0]  # "--data modelnet PATH" takes two words
+    for f in fields(TrainConfig):
+        if f.name in args:
+            assert args[f.name] == f.default, f.name
+    assert args["no_size_features"] is (not TrainConfig.size_features)
+    assert sum(f.name in args for f in fields(TrainConfig)) >= 15
+
+
 def test_train_command(tmp_path, capsys, monkeypatch):
     from semsynth.cli import main
 

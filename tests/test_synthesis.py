@@ -23,6 +23,12 @@ def _square(x, z, half):
     return np.array([[x - half, z - half], [x + half, z - half], [x + half, z + half], [x - half, z + half]])
 
 
+def _obj(id, x, z, half, y, height_class, label=None, drop=False):
+    """A square footprint of half-side ``half`` centred at (x, z), centroid at height ``y``."""
+    return SceneObject(id=id, footprint_m=_square(x, z, half), centroid_m=np.array([x, y, z]),
+                       height_class=height_class, label=label, drop=drop)
+
+
 def _assert_label(frame, centre, semantic_class, level, under=None):
     """The 5 x 5 zatout2021 label of ``semantic_class`` is drawn at ``centre``: its '#' pins
     at ``level`` and, when ``under`` is given, its '.' pins at that level."""
@@ -56,13 +62,7 @@ def test_view_field_corners_land_on_the_trapezoid_edges():
 
 
 def test_labelled_object_footprint_and_label_levels():
-    obj = SceneObject(
-        id=0,
-        footprint_m=_square(0.0, 2.4, 0.3),
-        centroid_m=np.array([0.0, 0.4, 2.4]),
-        height_class=1,
-        label="sit",
-    )
+    obj = _obj(0, 0.0, 2.4, 0.3, 0.4, 1, "sit")
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     _assert_label(frame, place.pin, "sit", 4, under=FOOTPRINT)  # '#' at level 3 + height class 1
     assert place.label_drawn and place.footprint_pins > 25
@@ -72,9 +72,7 @@ def test_labelled_object_footprint_and_label_levels():
 
 
 def test_unlabeled_object_is_drawn_at_its_height_class_level():
-    obj = SceneObject(
-        id=3, footprint_m=_square(-0.4, 3.0, 0.2), centroid_m=np.array([-0.4, 1.5, 3.0]), height_class=2
-    )
+    obj = _obj(3, -0.4, 3.0, 0.2, 1.5, 2)
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     assert not place.label_drawn
     assert (frame == 5).sum() == place.footprint_pins and FOOTPRINT not in frame
@@ -85,14 +83,7 @@ def test_holes_and_drops_are_level_zero():
     holes = np.stack([xs.ravel(), zs.ravel()], axis=1)
     frame, _ = synthesize_pins([], BASISR, ZATOUT, holes_xz_m=holes)
     assert (frame == HOLE).sum() > 30
-    drop = SceneObject(
-        id=1,
-        footprint_m=_square(0.3, 2.0, 0.25),
-        centroid_m=np.array([0.3, -0.4, 2.0]),
-        height_class=0,
-        label="stairs_down",
-        drop=True,
-    )
+    drop = _obj(1, 0.3, 2.0, 0.25, -0.4, 0, "stairs_down", drop=True)
     frame, (place,) = synthesize_pins([drop], BASISR, ZATOUT)
     _assert_label(frame, place.pin, "stairs_down", 3, under=HOLE)
 
@@ -100,13 +91,7 @@ def test_holes_and_drops_are_level_zero():
 def test_label_at_the_edge_moves_inside_whole():
     # near the left edge of the view, where the trapezoid is narrow
     x = -0.8 * TAN_HALF_HFOV * 1.0
-    obj = SceneObject(
-        id=0,
-        footprint_m=_square(x, 1.0, 0.1),
-        centroid_m=np.array([x, 0.5, 1.0]),
-        height_class=0,
-        label="put_on",
-    )
+    obj = _obj(0, x, 1.0, 0.1, 0.5, 0, "put_on")
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     assert place.label_drawn
     _assert_label(frame, place.pin, "put_on", 3)
@@ -114,9 +99,7 @@ def test_label_at_the_edge_moves_inside_whole():
 
 
 def test_objects_outside_the_view_are_reported():
-    obj = SceneObject(
-        id=0, footprint_m=_square(0, 6.0, 0.2), centroid_m=np.array([0, 0.5, 6.0]), height_class=0
-    )
+    obj = _obj(0, 0.0, 6.0, 0.2, 0.5, 0)
     frame, (place,) = synthesize_pins([obj], BASISR, ZATOUT)
     assert place.pin is None and place.warnings == ["outside the pin area"]
     assert set(np.unique(frame)) == {INACTIVE, GROUND}
@@ -132,20 +115,8 @@ def test_raw_mode_maps_point_heights():
 
 
 def test_two_labels_never_overlap_or_touch():
-    a = SceneObject(
-        id=0,
-        footprint_m=_square(0.0, 2.0, 0.35),
-        centroid_m=np.array([0.0, 0.4, 2.0]),
-        height_class=0,
-        label="sit",
-    )
-    b = SceneObject(
-        id=1,
-        footprint_m=_square(0.05, 2.05, 0.1),
-        centroid_m=np.array([0.05, 0.8, 2.05]),
-        height_class=2,
-        label="put_in",
-    )
+    a = _obj(0, 0.0, 2.0, 0.35, 0.4, 0, "sit")
+    b = _obj(1, 0.05, 2.05, 0.1, 0.8, 2, "put_in")
     frame, places = synthesize_pins([a, b], BASISR, ZATOUT)
     assert all(p.label_drawn for p in places)
     (ra, ca), (rb, cb) = places[0].pin, places[1].pin

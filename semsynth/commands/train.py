@@ -38,7 +38,6 @@ def run(args: argparse.Namespace) -> int:
               f"best validation semantic accuracy {res.best_val_accuracy:.3f}")
         for kind, levels in summary["test"].items():
             print(f"held-out test {kind}: " + ", ".join(f"{k} {v:.3f}" for k, v in levels.items()))
-        # (clutter: the share whose top probability stays under the pipeline's threshold)
         print(f"wrote best.pt, last.pt, metrics.json and confusion PNGs to {res.out_dir}")
     return 0
 

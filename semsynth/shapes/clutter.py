@@ -26,6 +26,7 @@ import math
 import numpy as np
 import trimesh
 
+from ..errors import InputError
 from ._parts import Builder, u
 
 KINDS: tuple[str, ...] = ("person", "lamp", "bin", "bag", "small_boxes", "floor_pile", "curtain", "wall",
@@ -170,7 +171,7 @@ def generate(rng: np.random.Generator, kind: str | None = None) -> trimesh.Trime
     if kind is None:
         kind = str(rng.choice(KINDS))
     if kind not in _MAKERS:
-        raise ValueError(f"unknown clutter kind {kind!r} (known: {', '.join(KINDS)})")
+        raise InputError(f"unknown clutter kind {kind!r} (known: {', '.join(KINDS)})")
     b = Builder()
     _MAKERS[kind](b, rng)
     mesh = b.mesh(yaw=u(rng, 0, 2 * math.pi))
