@@ -293,3 +293,69 @@ def test_a_noisy_floor_widens_its_own_band():
     assert floor_segments(ground.DCGDParams()) == (0, 0)
     narrow = floor_segments(ground.DCGDParams(measured_noise_k=0.0))  # the model's band alone
     assert narrow[0] + narrow[1] >= 1
+
+
+# ---------------------------------------------------------------------- the stream's tracked floor
+@functools.cache
+def _walk_frames(seed: int, kind: str):
+    from semsynth.sim.walk import WalkParams, make_walk, render_walk
+
+    walk = make_walk(seed, WalkParams(speed_m_s=1.0, fps=15.0, duration_s=1.0,
+                                      appear_at_s=0.3 if kind == "furniture" else None), kind=kind)
+    return list(render_walk(walk, CAM))
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return math.degrees(math.acos(min(1.0, abs(float(np.dot(a[:3], b[:3]))))))
+
+
+@pytest.mark.parametrize("kind", ["furniture", "hole"])
+def test_tracked_floor_follows_a_walk_as_the_full_detection_does(kind):
+    # Each frame's floor refitted from the previous frame's detected plane, against the true
+    # pose. Measured on 6 walks of 4 s (seeds 10-12, furniture and hole rooms, 321 frames):
+    # tracked median 0.19 deg / 4 mm off the truth, worst 2.9 deg / 7.6 cm; the full detection
+    # median 0.17 deg, worst 36.9 deg (a frame where DCGD locked on the pit). Bounds here: the
+    # worst of those plus a margin.
+    frames = _walk_frames(13, kind)
+    prev = None
+    tracked = 0
+    for wf in frames:
+        full = ground.detect_ground(CAM.backproject(wf.frame.depth), CAM)
+        true = np.asarray(wf.walk_pose.pose.floor_plane_cam())
+        if prev is not None:
+            tr = ground.track_ground(wf.frame.depth, CAM, prev)
+            if tr is not None:
+                tracked += 1
+                assert tr.found and tr.method == "dcgd+tracked"
+                assert _angle(tr.plane, true) < 3.5
+                assert abs(tr.plane[3] - true[3]) < 0.08
+                # the same per-pixel decision as the full detection's, from the depth alone
+                assert iou(tr.mask, full.mask) > 0.9
+                assert tr.in_range.shape == full.mask.shape
+        prev = full.plane if full.found else None
+    assert tracked >= len(frames) - 3  # refused only where the plane jumps (none expected here)
+
+
+def test_tracked_floor_equals_the_full_decision_for_the_same_plane():
+    # given the full detection's plane as the prior on the same frame, the refit lands on it
+    # and the masks come out as the full detection's (float rounding aside)
+    wf = _walk_frames(13, "hole")[3]
+    full = ground.detect_ground(CAM.backproject(wf.frame.depth), CAM)
+    tr = ground.track_ground(wf.frame.depth, CAM, full.plane)
+    assert tr is not None
+    assert _angle(tr.plane, full.plane) < 0.2 and abs(tr.plane[3] - full.plane[3]) < 0.005
+    assert iou(tr.mask, full.mask) > 0.98
+    assert iou(tr.hole_mask, full.hole_mask) > 0.9 or (not full.hole_mask.any() and not tr.hole_mask.any())
+
+
+def test_tracked_floor_refuses_a_prior_far_from_the_frame():
+    wf = _walk_frames(13, "furniture")[2]
+    true = wf.walk_pose.pose
+    # a prior 15 degrees off in pitch: whatever the refit finds is too far from it, or nothing
+    off = np.asarray(Pose(true.height_m, true.pitch_deg + 15.0, true.roll_deg).floor_plane_cam())
+    assert ground.track_ground(wf.frame.depth, CAM, off) is None
+    # a prior 0.5 m too low (the floor then lies outside the search band)
+    low = np.asarray(Pose(true.height_m + 0.5, true.pitch_deg, true.roll_deg).floor_plane_cam())
+    assert ground.track_ground(wf.frame.depth, CAM, low) is None
+    with pytest.raises(InputError, match="camera"):
+        ground.track_ground(wf.frame.depth[:100], CAM, off)

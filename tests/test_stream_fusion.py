@@ -265,3 +265,24 @@ def test_an_urgent_change_cuts_a_slow_partial_update_short():
     assert state.levels[20:32, 5:9].min() == 1 and state.levels[0:20, 5:9].max() == 0
     final = sch.display.state(new.end + 1e-6).levels
     assert np.array_equal(final[spec.active_mask()], urgent[spec.active_mask()])
+
+
+def test_the_floor_is_tracked_between_searches(walk_frames):
+    from semsynth.stream.run import StreamParams, StreamProcessor
+
+    walk, frames = walk_frames
+    methods = {}
+    final = {}
+    for every in (10, 0):
+        proc = StreamProcessor(camera=SMALL, device="graphiti", classifier=None,
+                               params=StreamParams(full_ground_every=every))
+        res = [proc.process(f.frame.depth, f.t, f.index, trusted=True) for f in frames]
+        methods[every] = [r.ground.method for r in res]
+        final[every] = res[-1].record["pose"]
+    assert set(methods[0]) == {"dcgd"}  # 0: the full detection on every frame
+    tracked = methods[10]
+    assert tracked[0] == "dcgd" and tracked[10] == "dcgd" and tracked[20] == "dcgd"  # the first, then every 10th
+    assert tracked.count("dcgd+tracked") >= 0.8 * (len(frames) - 3)  # the rest tracked, bar refusals
+    # the odometry comes out the same either way (within what the walk's test allows)
+    assert final[10]["z_m"] == pytest.approx(final[0]["z_m"], abs=0.05)
+    assert final[10]["yaw_deg"] == pytest.approx(final[0]["yaw_deg"], abs=1.0)

@@ -421,10 +421,16 @@ def _decide(points: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, 
     leave its floor as a carpet of small "objects" that link everything standing on it.
     """
     n = plane[:3].astype(np.float32)
-    s = np.float32(p.noise_k * p.sigma_coeff * abs(float(plane[3])))
     height = (points.reshape(-1, 3) @ n).reshape(points.shape[:2])
     height += np.float32(plane[3])
-    band = points[..., 2] * s  # NaN where no reading: every comparison below is False
+    return _masks(height, points[..., 2], in_range, plane, p, floor_sigma_m)
+
+
+def _masks(height: np.ndarray, z: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams,
+           floor_sigma_m: float = 0.0):
+    """:func:`_decide`'s per-pixel decision from the height above the plane and the depth z."""
+    s = np.float32(p.noise_k * p.sigma_coeff * abs(float(plane[3])))
+    band = z * s  # NaN where no reading: every comparison below is False
     floor_band = np.float32(p.measured_noise_k * floor_sigma_m)
     with np.errstate(invalid="ignore"):
         if floor_band > 0:
@@ -433,13 +439,13 @@ def _decide(points: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, 
         band += np.float32(p.tol_m)
         ground = np.abs(height) < band
     if in_range is None:
-        in_range = _in_range(points[..., 2], p)
+        in_range = _in_range(z, p)
     ground &= in_range
     hole &= in_range
     return height, ground, hole
 
 
-def _drop_vertical(ground: np.ndarray, height: np.ndarray, points: np.ndarray, d: float, fy: float,
+def _drop_vertical(ground: np.ndarray, height: np.ndarray, z: np.ndarray, d: float, fy: float,
                    p: _CommonParams) -> None:
     """Un-mark ground pixels on a rising surface: the bottom centimetres of an object.
 
@@ -461,16 +467,16 @@ def _drop_vertical(ground: np.ndarray, height: np.ndarray, points: np.ndarray, d
         flat += k * w
         hf = height.ravel()
         lower, upper = hf[flat], hf[flat - k * w]
-        z = points.reshape(-1, 3)[flat, 2]
+        zf = z[flat // w, flat % w]  # z may be a strided view (a points array's z channel)
         with np.errstate(invalid="ignore"):
-            rise = ((upper - lower) > z * t0) & (lower > z * t1)
+            rise = ((upper - lower) > zf * t0) & (lower > zf * t1)
         ground.ravel()[flat[rise]] = False
         return
     with np.errstate(invalid="ignore"):
-        z = points[k:, :, 2]
+        zk = z[k:]
         lower = height[k:]
         # rising, and itself above the floor (not the floor pixel right under an object)
-        rise = ((height[:-k] - lower) > z * t0) & (lower > z * t1)
+        rise = ((height[:-k] - lower) > zk * t0) & (lower > zk * t1)
     ground[k:] &= ~rise
 
 
@@ -486,6 +492,29 @@ def _check_plane(plane: np.ndarray, p: _CommonParams) -> tuple[Pose, list[str]]:
     if abs(pose.roll_deg) > p.max_roll_deg:
         problems.append(f"roll {pose.roll_deg:.1f} deg beyond +-{p.max_roll_deg} deg")
     return pose, problems
+
+
+def _refine(sub_pts: np.ndarray, sub_valid: np.ndarray, plane: np.ndarray, pose: Pose, params: _CommonParams
+            ) -> tuple[np.ndarray, Pose, float, int]:
+    """Least-squares refit of ``plane`` on the decimated pixels within ``fit_band_m`` of it:
+    (plane, pose, the floor's height noise, the pixels it rests on). The refit is kept only
+    when it passes :func:`_check_plane`."""
+    h_sub = sub_pts.reshape(-1, 3) @ plane[:3].astype(np.float32) + np.float32(plane[3])
+    with np.errstate(invalid="ignore"):
+        g_sub = sub_valid.ravel() & (np.abs(h_sub) < params.fit_band_m)
+    g_idx = np.flatnonzero(g_sub)
+    if g_idx.size < 3:
+        return plane, pose, 0.0, int(g_idx.size)
+    support = int(g_idx.size)
+    g_idx = g_idx[:: -(-g_idx.size // 20000)]  # 2e4 evenly spread pixels fix a plane
+    fit_pts = np.take(sub_pts.reshape(-1, 3), g_idx, axis=0)
+    refined = _lsq_plane(fit_pts)
+    r_pose, r_problems = _check_plane(refined, params)
+    if not r_problems:
+        plane, pose = refined, r_pose
+    res = fit_pts.astype(np.float64) @ plane[:3] + plane[3]
+    floor_sigma = 1.4826 * float(np.median(np.abs(res - np.median(res))))
+    return plane, pose, floor_sigma, support
 
 
 def detect_ground(
@@ -537,7 +566,7 @@ def detect_ground(
         pose = Pose(level, pose.pitch_deg, pose.roll_deg)
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
         height, ground, hole = _decide(pts, in_range, plane, params)
-        _drop_vertical(ground, height, pts, float(plane[3]), camera.fy, params)
+        _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
         found = int(ground.sum()) >= params.min_ground_pixels
         if not found:
             warnings.append("no ground found: too few pixels on the floor level at the given pitch and roll")
@@ -555,7 +584,7 @@ def detect_ground(
         pose = Pose(pose.height_m, est.pose.pitch_deg, est.pose.roll_deg)
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
         height, ground, hole = _decide(pts, in_range, plane, params)
-        _drop_vertical(ground, height, pts, float(plane[3]), camera.fy, params)
+        _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
         n = int(ground.sum())
         if n < params.min_ground_pixels:  # the given height disagrees with the floor seen
             est.warnings.append(f"only {n} pixels lie on the floor at the given height "
@@ -568,7 +597,7 @@ def detect_ground(
         # pixels into obstacles and drop the holes.
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
         height, ground, hole = _decide(pts, in_range, plane, params)
-        _drop_vertical(ground, height, pts, float(plane[3]), camera.fy, params)
+        _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
         n = int(ground.sum())
         if n < params.min_ground_pixels:
             warnings.append(
@@ -606,24 +635,99 @@ def detect_ground(
     # least-squares fit on the decimated pixels within fit_band_m of the plane (wider
     # than the per-pixel decision: a short stretch of floor constrains pitch poorly, so
     # every floor pixel helps), then the per-pixel decision at full resolution
-    h_sub = sub_pts.reshape(-1, 3) @ plane[:3].astype(np.float32) + np.float32(plane[3])
-    with np.errstate(invalid="ignore"):
-        g_sub = sub_valid.ravel() & (np.abs(h_sub) < params.fit_band_m)
-    g_idx = np.flatnonzero(g_sub)
-    if g_idx.size >= 3:
-        g_idx = g_idx[:: -(-g_idx.size // 20000)]  # 2e4 evenly spread pixels fix a plane
-        fit_pts = np.take(sub_pts.reshape(-1, 3), g_idx, axis=0)
-        refined = _lsq_plane(fit_pts)
-        r_pose, r_problems = _check_plane(refined, params)
-        if not r_problems:
-            plane, est_pose = refined, r_pose
-        res = fit_pts.astype(np.float64) @ plane[:3] + plane[3]
-        floor_sigma = 1.4826 * float(np.median(np.abs(res - np.median(res))))
-    else:
-        floor_sigma = 0.0
+    plane, est_pose, floor_sigma, _ = _refine(sub_pts, sub_valid, plane, est_pose, params)
     height, ground, hole = _decide(pts, in_range, plane, params, floor_sigma)
-    _drop_vertical(ground, height, pts, float(plane[3]), camera.fy, params)
+    _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
     n = int(ground.sum())
     if n < params.min_ground_pixels:
         return none_found(f"only {n} pixels on the best floor plane (need {params.min_ground_pixels})")
     return GroundResult(ground, hole, plane, est_pose, True, True, method, warnings, in_range, height)
+
+
+# A frame's floor is taken from the previous frame's plane only when the refit stays this close
+# to it: the rendered walks' head bob and pitch sway (semsynth.sim.walk) move the plane by at
+# most ~2 degrees and ~2 cm between frames at 15 frames/s; a larger change is a wrong lock (a
+# low table top, a landing) or a jolt, and the frame goes to the full detection instead.
+TRACK_MAX_TURN_DEG = 6.0
+TRACK_MAX_SHIFT_M = 0.08
+# The floor is searched for among the pixels within this of the previous frame's plane (m):
+# the rendered walks' pitch sway (2 deg at 1.8 Hz: <= 1.5 deg a frame at 15 frames/s) moves
+# the floor 4 m ahead by up to 10 cm, the bob (2.5 cm) by up to 2 cm (semsynth.sim.walk).
+TRACK_BAND_M = 0.15
+
+
+def _rays(camera: Camera, step: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """(1, W) and (H, 1) float32 ray slopes (u - cx) / fx and (v - cy) / fy of every
+    ``step``-th column and row."""
+    u = (np.arange(0, camera.width, step, dtype=np.float32) - np.float32(camera.cx)) / np.float32(camera.fx)
+    v = (np.arange(0, camera.height, step, dtype=np.float32) - np.float32(camera.cy)) / np.float32(camera.fy)
+    return u[None, :], v[:, None]
+
+
+def track_ground(depth: np.ndarray, camera: Camera, prior_plane: np.ndarray,
+                 params: DCGDParams | RansacParams | None = None) -> GroundResult | None:
+    """The floor of a frame in a stream, from the previous frame's plane: None where the
+    frame must go to :func:`detect_ground` instead.
+
+    A walking camera's floor moves little between frames, so DCGD's cuts (the candidates of
+    the full detection, ~2.5 ms a VGA frame) are replaced by the pixels within
+    ``TRACK_BAND_M`` of the previous plane, which go to the same RANSAC and least-squares
+    refit; the per-pixel decision is the full detection's (:func:`_masks`,
+    :func:`_drop_vertical`), taken straight from the depth image: the height above the
+    plane is depth x (n . r) + d with r the pixel's ray, so the frame is never
+    back-projected at full resolution. The result is refused (None) when the fit fails
+    :func:`_check_plane`, leaves the previous plane by more than ``TRACK_MAX_TURN_DEG`` /
+    ``TRACK_MAX_SHIFT_M``, or finds too few floor pixels; the caller then runs the full
+    detection (and should anyway, now and then, so that a wrong lock cannot last:
+    :class:`semsynth.stream.run.StreamProcessor` does every ``full_ground_every`` frames).
+
+    ``depth``: (H, W) float32 metres, NaN for no reading, on ``camera``'s grid.
+    """
+    if params is None:
+        params = DCGDParams()
+    depth = np.asarray(depth, dtype=np.float32)
+    if depth.shape != (camera.height, camera.width):
+        raise InputError(f"depth is {depth.shape[1]} x {depth.shape[0]} but the camera is "
+                         f"{camera.width} x {camera.height}")
+    prior = np.asarray(prior_plane, dtype=np.float64)
+    in_range = _in_range(depth, params)
+    s = max(1, int(params.step))
+    sub_d = np.ascontiguousarray(depth[::s, ::s])
+    su, sv = _rays(camera, s)
+    sub_pts = np.empty(sub_d.shape + (3,), dtype=np.float32)
+    np.multiply(sub_d, su, out=sub_pts[..., 0])
+    np.multiply(sub_d, sv, out=sub_pts[..., 1])
+    sub_pts[..., 2] = sub_d
+    sub_valid = in_range[::s, ::s]
+    if _check_plane(prior, params)[1]:
+        return None
+    h = sub_pts.reshape(-1, 3) @ prior[:3].astype(np.float32) + np.float32(prior[3])
+    with np.errstate(invalid="ignore"):
+        near = sub_valid.ravel() & (np.abs(h) < np.float32(TRACK_BAND_M))
+    cand = np.take(sub_pts.reshape(-1, 3), np.flatnonzero(near), axis=0)
+    if len(cand) * s * s < params.min_ground_pixels:
+        return None
+    plane = _ransac_plane(cand, params, params.ransac_iterations, params.ransac_threshold_m)
+    if plane is None:
+        return None
+    pose, problems = _check_plane(plane, params)
+    if problems:
+        return None
+    plane, pose, floor_sigma, support = _refine(sub_pts, sub_valid, plane, pose, params)
+    if support * s * s < params.min_ground_pixels:
+        return None
+    turn = math.degrees(math.acos(min(1.0, abs(float(plane[:3] @ prior[:3])))))
+    if turn > TRACK_MAX_TURN_DEG or abs(float(plane[3] - prior[3])) > TRACK_MAX_SHIFT_M:
+        return None
+    u, v = _rays(camera)
+    n = plane[:3].astype(np.float32)
+    # n . r per pixel: a column term plus a row term (r = (u, v, 1))
+    height = depth * (n[0] * u + (n[1] * v + n[2]))
+    height += np.float32(plane[3])
+    height, ground, hole = _masks(height, depth, in_range, plane, params, floor_sigma)
+    _drop_vertical(ground, height, depth, float(plane[3]), camera.fy, params)
+    n_ground = int(ground.sum())
+    if n_ground < params.min_ground_pixels:
+        return None
+    method = "dcgd" if isinstance(params, DCGDParams) else "ransac"
+    return GroundResult(ground, hole, plane, pose, True, True, f"{method}+tracked", [], in_range, height)

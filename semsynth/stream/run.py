@@ -41,7 +41,7 @@ from semsynth.classes import SemanticClass
 from semsynth.errors import InputError
 from semsynth.perception.camera import Camera
 from semsynth.perception.features import compute_features
-from semsynth.perception.ground import detect_ground
+from semsynth.perception.ground import detect_ground, track_ground
 from semsynth.perception.merge import merge_pieces
 from semsynth.perception.segment import segment
 from semsynth.perception.walls import wall_mask
@@ -79,6 +79,11 @@ class StreamParams:
     # opening): 6 pins is a 2 x 3 patch, 5-8 mm on these devices, the size of a finger pad's
     # contact; fewer is what footprint edges and odometry error leave (rendered walks)
     min_fresh_pins: int = 6
+    # the floor is refitted from the previous frame's plane (perception.ground.track_ground)
+    # and searched for afresh (DCGD) on every 10th frame (0.7 s at 15 Hz), on the first, and
+    # whenever the refit is refused: a wrong lock lasts at most that long. The search is ~4 ms
+    # of a VGA frame; 0 searches every frame. Measured by benchmarks/stream.py (18 held-out walks)
+    full_ground_every: int = 10
 
 
 @dataclass
@@ -115,6 +120,9 @@ class StreamProcessor:
         self.mapper = PinMapper(self.device, self.pipe.view)
         self._holes: deque[set] = deque(maxlen=3)
         self._frame_i = 0
+        # (camera key, the last frame's floor plane) for track_ground, and frames since a search
+        self._floor: tuple[tuple, np.ndarray] | None = None
+        self._since_search = 0
         up = self.scheduler.p
         xz = self.mapper.to_ground(np.argwhere(np.ones((self.device.rows, self.device.cols), bool)))
         corridor = (np.abs(xz[:, 0]) <= up.corridor_half_m) & (xz[:, 1] <= up.corridor_far_m)
@@ -161,8 +169,7 @@ class StreamProcessor:
         cam = pipe.work_camera  # large frames go at every step-th pixel, as in Pipeline.run
         if pipe.step > 1:
             depth_m = np.ascontiguousarray(depth_m[:: pipe.step, :: pipe.step])
-        points_cam = cam.backproject(depth_m)
-        ground = detect_ground(points_cam, cam, method=pipe.ground_method, params=pipe.ground_params)
+        ground = self._ground(depth_m, cam, pipe)
         pose, own, w = self.poses.update_ground(ground.pose if ground.found else None)
         warnings.extend(w)
         lap("ground")
@@ -195,12 +202,16 @@ class StreamProcessor:
             # the per-frame stages after segmentation, as Pipeline.run has them
             segmentation, stairwells = _add_stairwells(segmentation, hole_mask, points_g)
             segments = compute_features(points_g, segmentation, pipe.thresholds)
+            # the wall segments are those segment() made of the wall pixels (as Pipeline.run)
+            apart = segmentation.apart_ids
+            wall_ids = _wall_segments(segmentation, walls) if apart is None else set(apart)
             if pipe.merge:
                 merged = merge_pieces(segmentation, segments, thresholds=pipe.thresholds,
-                                      keep_apart=set(stairwells) | _wall_segments(segmentation, walls))
+                                      keep_apart=set(stairwells) | wall_ids)
                 if merged is not None:
                     segmentation, segments = merged.segmentation, merged.segments
                     stairwells = {int(merged.new_id[k]): v for k, v in stairwells.items()}
+                    wall_ids = {int(merged.new_id[k]) for k in wall_ids if merged.new_id[k] >= 0}
             lap("segment")
             obs = []
             for i, s in enumerate(segments):
@@ -210,7 +221,7 @@ class StreamProcessor:
                                        float(s.min_y_m), int(s.height_class), int(s.area_class), int(s.n_points)))
             tracks = self.tracker.update(obs, t)
             lap("track")
-            self._classify(pipe, tracks, segments, segmentation, stairwells, _wall_segments(segmentation, walls))
+            self._classify(pipe, tracks, segments, segmentation, stairwells, wall_ids)
             lap("classify")
             holes_xz = self._fuse_holes(points_g[hole_mask][:, [0, 2]] if hole_mask.any() else np.empty((0, 2)),
                                         world)
@@ -358,6 +369,23 @@ class StreamProcessor:
             if world is not None:
                 self._sent_raised_w = world.to_world_xz(self.mapper.to_ground(np.argwhere(pins >= FOOTPRINT)))
         return update, why
+
+    def _ground(self, depth_m: np.ndarray, cam: Camera, pipe: Pipeline):
+        """This frame's floor: the last frame's plane refitted where that is safe
+        (:func:`~semsynth.perception.ground.track_ground`), else the full detection."""
+        key = self._cam_key(cam)
+        ground = None
+        every = int(self.p.full_ground_every)
+        if self._floor is not None and self._floor[0] == key and 0 < every and self._since_search < every:
+            ground = track_ground(depth_m, cam, self._floor[1], pipe.ground_params)
+        if ground is None:
+            ground = detect_ground(cam.backproject(depth_m), cam, method=pipe.ground_method,
+                                   params=pipe.ground_params)
+            self._since_search = 1
+        else:
+            self._since_search += 1
+        self._floor = (key, ground.plane) if ground.found and ground.plane is not None else None
+        return ground
 
     @staticmethod
     def _track_dict(tr: Track) -> dict:
