@@ -60,6 +60,11 @@ from semsynth.stream.updates import Update, UpdateParams, UpdateScheduler
 from semsynth.tactile.scene import SceneObject
 from semsynth.tactile.synthesis import FOOTPRINT, HOLE, PinMapper, blank_frame, device_levels, synthesize_pins
 
+# hole-map cells are keyed x_index * _CELL_SPAN + z_index, both shifted by _CELL_OFFSET to be
+# positive: +-2^20 cells of 5 cm is +-52 km of walk
+_CELL_OFFSET = 1 << 20
+_CELL_SPAN = 1 << 21
+
 
 @dataclass(frozen=True)
 class StreamParams:
@@ -118,7 +123,7 @@ class StreamProcessor:
         self.tracker = Tracker()
         self.scheduler = UpdateScheduler(self.device, update_params, partial=partial)
         self.mapper = PinMapper(self.device, self.pipe.view)
-        self._holes: deque[set] = deque(maxlen=3)
+        self._holes: deque[np.ndarray] = deque(maxlen=3)  # each frame's hole cells (keys)
         self._frame_i = 0
         # (camera key, the last frame's floor plane) for track_ground, and frames since a search
         self._floor: tuple[tuple, np.ndarray] | None = None
@@ -278,21 +283,22 @@ class StreamProcessor:
             tr.last_classified_frame = fi
 
     def _fuse_holes(self, holes_xz: np.ndarray, world: WorldPose) -> np.ndarray:
+        """Hole cells of the world grid seen in ``hole_votes`` of the last 3 frames, as
+        ground-frame [x, z] cell centres. Cells are one int64 key each (x and z cell index
+        packed), so a frame's tens of thousands of hole points reduce with one 1-D unique."""
         cell = self.p.hole_cell_m
         if len(holes_xz):
-            w = world.to_world_xz(holes_xz)
-            cells = set(map(tuple, np.unique(np.floor(w / cell).astype(np.int64), axis=0).tolist()))
+            idx = np.floor(world.to_world_xz(holes_xz) / cell).astype(np.int64) + _CELL_OFFSET
+            cells = np.unique(idx[:, 0] * _CELL_SPAN + idx[:, 1])
         else:
-            cells = set()
+            cells = np.empty(0, dtype=np.int64)
         self._holes.append(cells)
-        counts: dict[tuple, int] = {}
-        for s in self._holes:
-            for c in s:
-                counts[c] = counts.get(c, 0) + 1
-        keep = [c for c, n in counts.items() if n >= min(self.p.hole_votes, len(self._holes))]
-        if not keep:
+        keys, counts = np.unique(np.concatenate(list(self._holes)), return_counts=True)
+        keep = keys[counts >= min(self.p.hole_votes, len(self._holes))]
+        if not keep.size:
             return np.empty((0, 2))
-        return world.to_ground_xz((np.array(keep, dtype=np.float64) + 0.5) * cell)
+        ij = np.stack([keep // _CELL_SPAN, keep % _CELL_SPAN], axis=1) - _CELL_OFFSET
+        return world.to_ground_xz((ij.astype(np.float64) + 0.5) * cell)
 
     def _scene_objects(self, tracks: list[Track], world: WorldPose | None) -> tuple[list[SceneObject], list[Track]]:
         if world is None:
