@@ -61,6 +61,8 @@ class ObjectScore:
     label: str | None
     pieces: int
     reason: str | None = None  # label_reason of its largest segment, when scene.json gives one
+    raw_label: str | None = None  # the network's best class for that segment, drawn or not
+    prob: float | None = None  # and its probability
 
     @property
     def furniture(self) -> bool:
@@ -116,6 +118,8 @@ def score_objects(frame: str, scene: dict, seg_img: np.ndarray, objects: list[di
             frame=frame, name=o.get("name", o["class"]), cls=o["class"], certain=bool(o.get("certain", True)),
             found=bool(mine), label=None if top is None else top["label"], pieces=len(mine),
             reason=None if top is None else top.get("label_reason"),
+            raw_label=None if top is None else top.get("raw_label"),
+            prob=None if top is None or top.get("prob") is None else round(float(top["prob"]), 3),
         ))
     stray = sum(1 for sid in segs if sid not in on)
     return out, stray
