@@ -253,3 +253,61 @@ def test_fit_moves_a_wrong_finger_onto_the_threshold_anchors(tmp_path):
     path = tmp_path / "f.yaml"
     path.write_text(ps.finger_yaml(fit))
     assert FingerModel.from_yaml(path) == fit["finger"]
+
+
+def test_shapes_are_rasterised_by_area_coverage_at_one_size():
+    """Area coverage, not the pin grid, sets the geometry: at 9 pins the cross's arms are 3 pins
+    (1/3 of the box), the rhombus is inside the circle, the shapes are mirror-symmetric, and each
+    outline is its solid's boundary (same extent, empty inside)."""
+    for size in (7, 9, 11, 13):
+        sp = ps.shape_patterns(size)
+        s, o = sp["solid"], sp["outline"]
+        assert s["square"].all() and not (s["rhombus"] & ~s["circle"]).any()
+        assert (s["inverted_triangle"] == s["triangle"][::-1]).all()
+        for k in ps.SHAPES:
+            assert (s[k] == s[k][:, ::-1]).all()
+            assert not (o[k] & ~s[k]).any() and o[k].sum() < s[k].sum()
+            rows, cols = np.nonzero(s[k])
+            orow, ocol = np.nonzero(o[k])
+            assert (rows.min(), rows.max(), cols.min(), cols.max()) == (orow.min(), orow.max(), ocol.min(), ocol.max())
+    c9 = ps.shape_patterns(9)["solid"]["cross"]
+    assert c9[0].sum() == 3 and c9[4].sum() == 9 and c9[3:6].all() and not c9[:3, :3].any()
+    assert ps.shape_patterns(9, cross_arm=1 / 9)["solid"]["cross"][0].sum() == 1  # the arm follows the geometry
+    # the triangle's apex is at the far side (row 0), its base at the reader
+    t = ps.shape_patterns(9)["solid"]["triangle"]
+    assert t[0].sum() == 1 and t[-1].all()
+
+
+def test_area_distances_match_geometry_and_the_row_width_profiles():
+    d = ps.shape_area_distances(n=600)
+    assert d["circle-rhombus"] == pytest.approx(math.pi - 2, abs=0.01)  # the rhombus lies inside the circle
+    assert d["square-circle"] == pytest.approx(4 - math.pi, abs=0.01)
+    assert d["square-triangle"] == pytest.approx(2.0, abs=0.01)
+    # every row of every shape is one centred interval, so the area between two shapes equals the
+    # L1 distance between their row widths: a reader of stroke widths measures the same distances
+    n = 600
+    g = (np.arange(n) + 0.5) / n * 2 - 1
+    reg = ps.shape_regions(g[None, :], g[:, None], 1 / 3)
+    width = {k: v.sum(1) * (2 / n) for k, v in reg.items()}
+    for i, a in enumerate(ps.SHAPES):
+        for b in ps.SHAPES[i + 1:]:
+            assert np.abs(width[a] - width[b]).sum() * (2 / n) == pytest.approx(d[f"{a}-{b}"], abs=0.01)
+
+
+def test_shapes_experiment_runs_every_size_and_pools_them():
+    r = ps.shapes_experiment(FingerModel(), ["dotpad"], "loomis", 20, 0, sizes=[7, 9])
+    assert r["details"]["shape_pins"] == [7, 9] and set(r["details"]["sizes"]) == {"7", "9"}
+    for v in r["details"]["sizes"].values():
+        assert {f["measure"] for f in v["findings"]} == {f["measure"] for f in r["findings"]}
+    conf = r["details"]["devices"]["dotpad"]["solid"]["confusion"]
+    # 20 trials x 7 exploration lengths x 2 sizes per shown shape
+    assert np.asarray(conf).sum(1).tolist() == [20 * len(ps.SCAN_TIMES) * 2] * len(ps.SHAPES)
+    assert r["details"]["area_distances"]["rhombus-cross"] < r["details"]["area_distances"]["circle-rhombus"]
+
+
+def test_a_template_observer_confuses_the_shapes_nearest_in_area():
+    """The documented reason the circle/rhombus finding fails: a relief-template observer's most
+    frequent confusion is the shape nearest in area (rhombus: the cross, 0.67 of the box's 4)."""
+    r = ps.shapes_experiment(replace(FingerModel(), noise_mm=0.9), ["dotpad"], "ideal", 200, 1, sizes=[9])
+    p = r["confusion"]["rhombus"]
+    assert max((v, k) for k, v in p.items() if k != "rhombus")[1] == "cross"

@@ -464,25 +464,63 @@ def height_levels(finger: FingerModel, devices: Sequence[str], observer: str = "
 
 
 # ---------------------------------------------------------------------- shapes and braille on pins
-def shape_patterns(size: int = 7) -> dict[str, dict[str, np.ndarray]]:
-    """The six shapes in a ``size`` x ``size`` pin box, solid and outline (bool arrays)."""
-    c = (size - 1) / 2
-    r, q = np.mgrid[0:size, 0:size].astype(float)
-    solid = {
-        "square": np.ones((size, size), bool),
-        "triangle": np.abs(q - c) <= r / 2 + 1e-9,  # apex at the far side, base at the reader
-        "circle": (r - c) ** 2 + (q - c) ** 2 <= (c + 0.5) ** 2,
-        "rhombus": np.abs(r - c) + np.abs(q - c) <= c + 1e-9,
-        "cross": (np.abs(r - c) <= size // 6 + 1e-9) | (np.abs(q - c) <= size // 6 + 1e-9),
+def shape_regions(x: np.ndarray, y: np.ndarray, cross_arm: float) -> dict[str, np.ndarray]:
+    """The six shapes as regions of the box [-1, 1]^2 (x right, y towards the far side), each
+    as large as the box allows, as the studies drew them at one size: the square fills the box,
+    the circle is inscribed, the rhombus has its vertices at the sides' midpoints, the
+    triangles are isosceles with the box's side as base (apex away from the reader; the
+    inverted one towards it), the cross is a plus whose arms are ``cross_arm`` of the box wide.
+    """
+    inside = (np.abs(x) <= 1) & (np.abs(y) <= 1)
+    return {
+        "square": inside,
+        "triangle": inside & (np.abs(x) <= (1 - y) / 2),
+        "inverted_triangle": inside & (np.abs(x) <= (1 + y) / 2),
+        "circle": x * x + y * y <= 1,
+        "rhombus": np.abs(x) + np.abs(y) <= 1,
+        # the box is 2 wide, so an arm cross_arm of its width wide reaches cross_arm either side
+        "cross": inside & ((np.abs(x) <= cross_arm) | (np.abs(y) <= cross_arm)),
     }
-    solid["inverted_triangle"] = solid["triangle"][::-1].copy()
-    out = {"solid": {k: solid[k] for k in SHAPES}, "outline": {}}
+
+
+def shape_patterns(size: int = 7, cross_arm: float = 1 / 3, supersample: int = 16) -> dict[str, dict[str, np.ndarray]]:
+    """The six shapes in a ``size`` x ``size`` pin box, solid and outline (bool arrays; row 0
+    is the far side).
+
+    Rasterised by area coverage (a pin is raised when at least half of its cell, the
+    ``pitch`` x ``pitch`` square around it, lies inside the shape; ``supersample`` points per
+    axis measure it), not by sampling the pin centre: centre sampling lets the pin grid decide
+    the cross's arm width and the rhombus's tips (a 3-pin arm in 7 pins is 3/7 of the box,
+    not the shape's 1/3). The outline is the solid's boundary pins (a pin of the shape with a
+    4-neighbour outside it): the same size, one pin wide (the device's thinnest line), empty
+    inside, as Bellik & Clavel's best rendering."""
+    sub = (np.arange(supersample) + 0.5) / supersample
+    u = (np.arange(size)[:, None] + sub[None, :]).ravel() * (2.0 / size) - 1.0  # (size * supersample,)
+    x = u[None, :]
+    y = -u[:, None]  # row 0 at the far side
+    solid = {}
+    for k, region in shape_regions(x, y, cross_arm).items():
+        cover = region.reshape(size, supersample, size, supersample).mean(axis=(1, 3))
+        solid[k] = cover >= 0.5 - 1e-9
+    out: dict[str, dict[str, np.ndarray]] = {"solid": {k: solid[k] for k in SHAPES}, "outline": {}}
     for k in SHAPES:
-        s = solid[k]
-        p = np.pad(s, 1)
+        p = np.pad(solid[k], 1)
         inner = p[:-2, 1:-1] & p[2:, 1:-1] & p[1:-1, :-2] & p[1:-1, 2:]
-        out["outline"][k] = s & ~inner
+        out["outline"][k] = solid[k] & ~inner
     return out
+
+
+def shape_area_distances(cross_arm: float = 1 / 3, n: int = 800) -> dict[str, float]:
+    """Area of the symmetric difference between the continuous shapes (box [-1, 1]^2, area 4),
+    for every pair: what any observer matching relief templates measures once the pins are
+    fine enough. For these six shapes it also equals the L1 distance between their row-width
+    profiles (each row of every shape is one interval centred on the axis), so an observer
+    that reads strokes' widths and not where each stroke lay measures the same distances."""
+    g = (np.arange(n) + 0.5) / n * 2 - 1
+    reg = shape_regions(g[None, :], g[:, None], cross_arm)
+    cell = (2.0 / n) ** 2
+    return {f"{a}-{b}": round(float((reg[a] ^ reg[b]).sum() * cell), 3)
+            for i, a in enumerate(SHAPES) for b in SHAPES[i + 1:]}
 
 
 def _pattern_set(name: str, patterns: dict[str, np.ndarray]):
@@ -702,65 +740,91 @@ def run_battery(finger: FingerModel | None = None, observer: str = "ideal", devi
             "details": details}
 
 
-def shapes_experiment(finger: FingerModel, devices: Sequence[str], observer: str, n_trials: int,
-                      seed: int) -> dict[str, Any]:
-    """The six shapes, solid and outline, on every device; findings checked on the pooled
-    confusion (solid + outline) of the binary devices, where the human studies' raised dots are.
+EASY_SHAPES = ("square", "triangle", "inverted_triangle")  # Tu, Liao et al.: identified better than
+HARD_SHAPES = ("circle", "rhombus", "cross")
 
-    Each shape is scanned (:func:`scan_path`) for a range of exploration lengths,
-    ``SCAN_TIMES`` (from 1/64 of the full scan to all of it, log-spaced), and the confusions
-    are pooled over them: with the full scan both observers name every shape (a ceiling that
-    hides any ordering), so the measure is how early a shape is named, the accuracy averaged
-    over exploration lengths. This is what Bellik & Clavel measured (shapes recognised
-    faster) and bounds the accuracy Tu, Liao et al. report."""
-    from semsynth.tactile.device import load_device
 
-    pats = shape_patterns(int(human_anchor("shapes")["procedure"]["shape_pins"]))
-    per = {}
-    pooled = np.zeros((len(SHAPES), len(SHAPES)))
-    binary = []
-    for dev in devices:
-        spec = load_device(dev)
-        per[spec.name] = {}
-        for kind in ("solid", "outline"):
-            conf = sum(pattern_identification(pats[kind], dev, finger, observer, n_trials, seed + i,
-                                              f"shapes_{kind}", scan_time=t) for i, t in enumerate(SCAN_TIMES))
-            per[spec.name][kind] = {"accuracy": float(np.trace(conf) / conf.sum()), "confusion": conf.tolist()}
-            if spec.binary:
-                pooled += conf
-        if spec.binary:
-            binary.append(spec.name)
-    if not binary:  # no binary device asked for: pool over all
-        for dev in per:
-            for kind in ("solid", "outline"):
-                pooled += np.asarray(per[dev][kind]["confusion"])
-    p = pooled / np.maximum(pooled.sum(1, keepdims=True), 1)
+def _most_confused(p: np.ndarray, shape: str) -> str:
+    i = SHAPES.index(shape)
+    row = p[i].copy()
+    row[i] = -1
+    return SHAPES[int(row.argmax())]
+
+
+def _shape_findings(conf: np.ndarray, per_dev: dict[str, dict[str, np.ndarray]], binary: Sequence[str]):
+    """The human findings checked on a pooled confusion (counts) and per-device solid/outline
+    confusions; returns (findings, accuracy by shape, row-normalised confusion)."""
+    p = conf / np.maximum(conf.sum(1, keepdims=True), 1)
     acc = {s: round(float(p[i, i]), 4) for i, s in enumerate(SHAPES)}
-    confusion = {s: {t: round(float(p[i, j]), 4) for j, t in enumerate(SHAPES)} for i, s in enumerate(SHAPES)}
-
-    def most_confused(s):
-        i = SHAPES.index(s)
-        row = p[i].copy()
-        row[i] = -1
-        return SHAPES[int(row.argmax())]
-
-    easy, hard = ("square", "triangle", "inverted_triangle"), ("circle", "rhombus", "cross")
-    gap = min(acc[e] for e in easy) - max(acc[h] for h in hard)
+    gap = min(acc[e] for e in EASY_SHAPES) - max(acc[h] for h in HARD_SHAPES)
     findings = [
         {"measure": "min accuracy of square/triangles minus max of circle/rhombus/cross", "model": round(gap, 4),
          "human": "> 0", "ok": gap > 0},
-        {"measure": "circle's most frequent confusion", "model": most_confused("circle"), "human": "rhombus",
-         "ok": most_confused("circle") == "rhombus"},
-        {"measure": "rhombus's most frequent confusion", "model": most_confused("rhombus"), "human": "circle",
-         "ok": most_confused("rhombus") == "circle"},
+        {"measure": "circle's most frequent confusion", "model": _most_confused(p, "circle"), "human": "rhombus",
+         "ok": _most_confused(p, "circle") == "rhombus"},
+        {"measure": "rhombus's most frequent confusion", "model": _most_confused(p, "rhombus"), "human": "circle",
+         "ok": _most_confused(p, "rhombus") == "circle"},
     ]
     for dev in binary:
-        d = per[dev]["outline"]["accuracy"] - per[dev]["solid"]["accuracy"]
+        acc_of = {k: float(np.trace(c) / c.sum()) for k, c in per_dev[dev].items()}
+        d = acc_of["outline"] - acc_of["solid"]
         findings.append({"measure": f"{dev}: outline accuracy minus solid", "model": round(d, 4), "human": "> 0",
                          "ok": d > 0})
+    return findings, acc, p
+
+
+def shapes_experiment(finger: FingerModel, devices: Sequence[str], observer: str, n_trials: int,
+                      seed: int, sizes: Sequence[int] | None = None) -> dict[str, Any]:
+    """The six shapes, solid and outline, on every device and at every plausible size; findings
+    checked on the pooled confusion (solid + outline, all sizes) of the binary devices, where
+    the human studies' raised dots are, and reported per size in ``details["sizes"]``.
+
+    Sizes: the studies' shapes' size is not in our sources, so the experiment does not choose
+    one; it runs every size of the anchor's ``procedure.shape_pins`` (7 to 13 pins, 17.5 to
+    32.5 mm at 2.5 mm pitch: all above the APH guideline's 1/2 inch minimum side, see
+    ``shapes.yaml``) and pools them, and each size gets its own seeds. Each shape is scanned
+    (:func:`scan_path`) for a range of exploration lengths, ``SCAN_TIMES`` (from 1/64 of the
+    full scan to all of it, log-spaced), and the confusions are pooled over them: with the
+    full scan both observers name every shape (a ceiling that hides any ordering), so the
+    measure is how early a shape is named, the accuracy averaged over exploration lengths.
+    This is what Bellik & Clavel measured (shapes recognised faster) and bounds the accuracy
+    Tu, Liao et al. report."""
+    from semsynth.tactile.device import load_device
+
+    proc = human_anchor("shapes")["procedure"]
+    sizes = [int(v) for v in (sizes or proc["shape_pins"])]
+    arm = float(proc["cross_arm"])
+    specs = [load_device(d) for d in devices]
+    binary = [s.name for s in specs if s.binary]
+    pool_devs = binary or [s.name for s in specs]  # no binary device asked for: pool over all
+    zero = np.zeros((len(SHAPES), len(SHAPES)))
+    per_all = {s.name: {k: zero.copy() for k in ("solid", "outline")} for s in specs}
+    by_size = {}
+    for si, size in enumerate(sizes):
+        pats = shape_patterns(size, arm)
+        per = {s.name: {} for s in specs}
+        for dev, spec in zip(devices, specs, strict=True):
+            for ki, kind in enumerate(("solid", "outline")):
+                # each (size, kind, exploration length) its own stream: no two cells share noise
+                conf = sum(pattern_identification(pats[kind], dev, finger, observer, n_trials,
+                                                  seed + 1000 * si + 100 * ki + i, f"shapes_{kind}", scan_time=t)
+                           for i, t in enumerate(SCAN_TIMES))
+                per[spec.name][kind] = conf
+                per_all[spec.name][kind] += conf
+        pooled = sum(per[d][k] for d in pool_devs for k in ("solid", "outline"))
+        f, acc, _ = _shape_findings(pooled, per, binary)
+        by_size[str(size)] = {"accuracy": acc, "findings": f,
+                              "devices": {d: {k: round(float(np.trace(c) / c.sum()), 4) for k, c in v.items()}
+                                          for d, v in per.items()}}
+    pooled = sum(per_all[d][k] for d in pool_devs for k in ("solid", "outline"))
+    findings, acc, p = _shape_findings(pooled, per_all, binary)
+    confusion = {s: {t: round(float(p[i, j]), 4) for j, t in enumerate(SHAPES)} for i, s in enumerate(SHAPES)}
+    per_out = {d: {k: {"accuracy": float(np.trace(c) / c.sum()), "confusion": c.tolist()} for k, c in v.items()}
+               for d, v in per_all.items()}
     return {"accuracy": acc, "confusion": confusion, "findings": findings,
-            "details": {"devices": per, "pooled_over": binary or list(per), "shape_pins": pats["solid"]["square"].shape[0],
-                        "scan_times": list(SCAN_TIMES)}}
+            "details": {"devices": per_out, "pooled_over": pool_devs, "shape_pins": sizes, "cross_arm": arm,
+                        "sizes": by_size, "scan_times": list(SCAN_TIMES),
+                        "area_distances": shape_area_distances(arm)}}
 
 
 # ---------------------------------------------------------------------- fitting the finger

@@ -16,7 +16,16 @@ tolerance_kind: exact
 used_in_fit: false
 procedure:
   task: identification of one shape among six, explored; solid and outline renderings
-  shape_pins: 7            # assumed: shapes fill a 7 x 7 pin box (about 17 mm at 2.5 mm pitch)
+  # The shapes' size is not in the sources: every size below is run and pooled (and reported
+  # one by one), 7 to 13 pins = 17.5 to 32.5 mm at 2.5 mm pitch. The smallest keeps every side
+  # above the APH guideline's minimum ("shapes with sides less than 1/2 inch long may not be
+  # recognizable": 12.7 mm; American Printing House for the Blind, Guidelines for Design of
+  # Tactile Graphics, 1997) and the cross's arms above its 1/4 inch (6.35 mm) for lines told
+  # apart; the largest fits the pad's exploration in a few strokes.
+  shape_pins: [7, 9, 11, 13]
+  # Assumed: the plus drawn as five equal squares (arm width 1/3 of the box), the usual
+  # geometric cross; the sources do not give the arm width. Rasterised by area coverage.
+  cross_arm: 0.3333
 citation:
   authors: Tu, Liao et al.
   year: null
