@@ -1053,3 +1053,37 @@ def height_class_reading(finger: FingerModel, devices: Sequence[str], observer: 
         out[spec.name] = {"levels_accuracy": round(float(np.trace(c_lv) / c_lv.sum()), 4),
                           "frame_accuracy": round(float(np.trace(c_fr) / c_fr.sum()), 4)}
     return out
+
+
+def shapes_robustness(finger: FingerModel | None = None, observers: Sequence[str] = OBSERVERS,
+                      seeds: Sequence[int] = (0, 1, 2), devices: Sequence[str] | None = None,
+                      n_trials: int = 400) -> str:
+    """A markdown table of the shape findings per observer, seed and size (and pooled), so that
+    no finding is read off one size or one seed (docs/FINGER.md; run as
+    ``python -m semsynth.tactile.psychophysics``)."""
+    from semsynth.tactile.device import available_devices
+
+    finger = finger or FingerModel()
+    devices = list(devices or available_devices())
+    head = ("| observer | seed | size (pins) | easy - hard | circle's confusion | rhombus's confusion "
+            "| outline - solid (binary devices) |")
+    lines = [head, "|" + "---|" * 7]
+
+    def row(obs, seed, size, findings):
+        gap, circ, rho, *outl = (f["model"] for f in findings)
+        mark = lambda ok: "" if ok else " FAIL"  # noqa: E731
+        oks = [f["ok"] for f in findings]
+        lines.append(f"| {obs} | {seed} | {size} | {gap:+.4f}{mark(oks[0])} | {circ}{mark(oks[1])} "
+                     f"| {rho}{mark(oks[2])} | {min(outl):+.4f} to {max(outl):+.4f}{mark(all(oks[3:]))} |")
+
+    for obs in observers:
+        for seed in seeds:
+            r = shapes_experiment(finger, devices, obs, n_trials, seed)
+            for size, v in r["details"]["sizes"].items():
+                row(obs, seed, size, v["findings"])
+            row(obs, seed, "all, pooled", r["findings"])
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # the shape-findings table of docs/FINGER.md
+    print(shapes_robustness())
