@@ -311,3 +311,21 @@ def test_a_template_observer_confuses_the_shapes_nearest_in_area():
     r = ps.shapes_experiment(replace(FingerModel(), noise_mm=0.9), ["dotpad"], "ideal", 200, 1, sizes=[9])
     p = r["confusion"]["rhombus"]
     assert max((v, k) for k, v in p.items() if k != "rhombus")[1] == "cross"
+
+
+def test_no_area_template_puts_circle_next_to_rhombus():
+    """The reason given in docs/FINGER.md, checked on the geometry itself: for every plausible arm
+    width, raw or pressure-normalised, the circle's nearest shape is never the rhombus (rhombus
+    and square are both nested with the circle, and the square's area ratio, pi / 4, beats the
+    rhombus's, 2 / pi); by raw area the rhombus's nearest is always the cross."""
+    def near(shape, table, larger_is_nearer):
+        pairs = {k: v for k, v in table.items() if shape in k.split("-")}
+        best = (max if larger_is_nearer else min)(pairs, key=pairs.get)
+        return next(s for s in best.split("-") if s != shape)
+
+    for arm in (1 / 5, 1 / 4, 1 / 3, 0.4):
+        d, c = ps.shape_area_distances(arm, n=400), ps.shape_cosines(arm, n=400)
+        assert near("circle", d, False) in {"square", "cross"} and near("circle", c, True) == "square"
+        assert near("rhombus", d, False) == "cross"
+    # with pressure-normalised templates a thin cross leaves the rhombus nearest the circle
+    assert near("rhombus", ps.shape_cosines(1 / 5, n=400), True) == "circle"

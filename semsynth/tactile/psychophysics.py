@@ -740,6 +740,16 @@ def run_battery(finger: FingerModel | None = None, observer: str = "ideal", devi
             "details": details}
 
 
+def shape_cosines(cross_arm: float = 1 / 3, n: int = 800) -> dict[str, float]:
+    """Cosine similarity (overlap / sqrt(area x area)) between the continuous shapes: the
+    distances of a template matcher that discounts the overall pressure (a gain it cannot
+    know, as ``gain_sd`` says people cannot), instead of comparing raw relief."""
+    g = (np.arange(n) + 0.5) / n * 2 - 1
+    reg = shape_regions(g[None, :], g[:, None], cross_arm)
+    return {f"{a}-{b}": round(float((reg[a] & reg[b]).sum() / math.sqrt(reg[a].sum() * reg[b].sum())), 3)
+            for i, a in enumerate(SHAPES) for b in SHAPES[i + 1:]}
+
+
 EASY_SHAPES = ("square", "triangle", "inverted_triangle")  # Tu, Liao et al.: identified better than
 HARD_SHAPES = ("circle", "rhombus", "cross")
 
@@ -824,7 +834,7 @@ def shapes_experiment(finger: FingerModel, devices: Sequence[str], observer: str
     return {"accuracy": acc, "confusion": confusion, "findings": findings,
             "details": {"devices": per_out, "pooled_over": pool_devs, "shape_pins": sizes, "cross_arm": arm,
                         "sizes": by_size, "scan_times": list(SCAN_TIMES),
-                        "area_distances": shape_area_distances(arm)}}
+                        "area_distances": shape_area_distances(arm), "cosines": shape_cosines(arm)}}
 
 
 # ---------------------------------------------------------------------- fitting the finger
