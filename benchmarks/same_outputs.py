@@ -11,6 +11,9 @@ Frames: every folder of ../shared/data/real/ (depth.png with its camera.yaml), t
 Kinect chair frame (kinect1) and ``--frames`` rendered frames (benchmarks/pipeline.py's).
 Compared per frame: the pins, and per segment its id, label, label_reason, raw_label and
 treads; probabilities are compared to 1e-6 (a batch of other size may round differently).
+``--unclassified-ok``: a segment this checkout did not classify (raw_label null on a wall
+or a stairwell, see Pipeline._classify) may differ from the reference in raw_label and
+prob only; the labels and pins must still be the same.
 """
 
 from __future__ import annotations
@@ -54,6 +57,11 @@ def outputs(real_root: Path, n_frames: int) -> dict[str, tuple[np.ndarray, list[
     return out
 
 
+def _unclassified(seg: dict) -> bool:
+    """A segment the network was not asked about: a wall or a stairwell (Pipeline._classify)."""
+    return seg["raw_label"] is None and (seg["label_reason"] == "wall" or seg["label"] == "stairs_down")
+
+
 def main() -> int:
     shared = os.environ.get("SEMSYNTH_SHARED") or Path(__file__).resolve().parents[2] / "shared"
     ap = argparse.ArgumentParser(description=__doc__)
@@ -62,6 +70,8 @@ def main() -> int:
     g = ap.add_mutually_exclusive_group(required=True)
     g.add_argument("--write", type=Path)
     g.add_argument("--compare", type=Path)
+    ap.add_argument("--unclassified-ok", action="store_true",
+                    help="ignore raw_label and prob where this checkout did not classify (walls, stairwells)")
     args = ap.parse_args()
     got = outputs(args.real, args.frames)
     if args.write:
@@ -79,6 +89,9 @@ def main() -> int:
         if not np.array_equal(pins, ref[f"pins/{name}"]):
             bad.append(f"{name}: pins differ in {int((pins != ref[f'pins/{name}']).sum())} pins")
         want = ref_segs[name]
+        if args.unclassified_ok and len(segs) == len(want):
+            segs = [dict(s, raw_label=w["raw_label"], prob=w["prob"]) if _unclassified(s) else s
+                    for s, w in zip(segs, want, strict=True)]
         if [{k: s[k] for k in FIELDS} for s in segs] != [{k: s[k] for k in FIELDS} for s in want]:
             bad.append(f"{name}: segments differ ({len(segs)} against {len(want)})")
         elif any((a["prob"] is None) != (b["prob"] is None) or

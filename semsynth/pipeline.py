@@ -99,7 +99,8 @@ LABEL_REASONS = (
 class SegmentLabel:
     """The classify stage's verdict on one segment.
 
-    ``prediction``: the network's answer (None without a classifier). ``label``: what the
+    ``prediction``: the network's answer (None without a classifier, and on walls and
+    stairwells, which are not classified: see Pipeline._classify). ``label``: what the
     pins show: the prediction's class when it is sure enough and the segment is not cut by
     the view (a stair flight whatever cuts it), stairs resolved to up or down; None: the
     segment is drawn by its geometry, ``reason`` says why."""
@@ -320,20 +321,32 @@ class Pipeline:
         A segment mostly on a room wall (``walls``: perception.walls found the wall by its
         geometry) is not drawn as furniture either (label_reason "wall"), unless its treads
         make a flight: the real Kinect frame's wall came out as stairs at p = 0.97.
+
+        The network is not asked about walls and stairwells: their label hangs on their
+        treads alone (a wall is stairs when its treads make a flight, a stairwell always
+        is), so its answer could change nothing drawn, and skipping it saves a fifth of
+        the stage on the real Kinect frame (2 walls of 11 segments). Their ``prediction``
+        is None, so scene.json's ``raw_label`` and ``prob`` are null there: null means
+        "not classified" (no classifier, a wall, a stairwell), ``label_reason`` says which.
         """
-        results: list[Prediction | None] = [None] * len(segments)
-        if self.classifier is not None and segments:
-            # ground-frame points (y up); the classifier turns them to its +z-up frame
-            results = self.classifier.predict_batch([s.points for s in segments], frame="ground")
         stairwells = stairwells or {}
+        walls = walls or set()
+        results: list[Prediction | None] = [None] * len(segments)
+        ask = [i for i, s in enumerate(segments) if s.id not in walls and s.id not in stairwells]
+        if self.classifier is not None and ask:
+            # ground-frame points (y up); the classifier turns them to its +z-up frame
+            preds = self.classifier.predict_batch([segments[i].points for i in ask], frame="ground")
+            for i, r in zip(ask, preds, strict=True):
+                results[i] = r
         no_treads = Treads()
         out: list[SegmentLabel] = []
         for s, r in zip(segments, results, strict=True):
-            # treads matter only where the network says stairs or is unsure
-            look = r is not None and (r.label == SemanticClass.STAIRS or r.prob < self.prob_threshold)
+            wall = s.id in walls
+            # treads matter only on a wall, or where the network says stairs or is unsure
+            look = self.classifier is not None and (
+                wall or (r is not None and (r.label == SemanticClass.STAIRS or r.prob < self.prob_threshold)))
             treads = stairwells.get(s.id) or (find_treads(s.points) if look else no_treads)
-            label, reason = self._verdict(s, r, s.id in cut_by_top, treads, s.id in stairwells,
-                                          s.id in (walls or ()))
+            label, reason = self._verdict(s, r, s.id in cut_by_top, treads, s.id in stairwells, wall)
             if label == SemanticClass.STAIRS and treads.flight:
                 label = resolve_stairs(label, below_floor=treads.direction == "down")
             else:
@@ -349,13 +362,13 @@ class Pipeline:
         """(label, why not) for one segment; see :meth:`_classify`."""
         if stairwell:
             return SemanticClass.STAIRS, None  # treads below the floor: nothing else lies there
-        if r is None:
+        if self.classifier is None:
             return None, "no_classifier"
+        if wall:  # the room's wall by its geometry: stairs only by its treads (not classified)
+            return (SemanticClass.STAIRS, None) if treads.flight else (None, "wall")
         sure = r.prob >= self.prob_threshold
         if treads.flight and (r.label == SemanticClass.STAIRS or not sure):
             return SemanticClass.STAIRS, None
-        if wall:  # the room's wall by its geometry (and no flight: see above)
-            return None, "wall"
         if r.label == SemanticClass.OTHER:  # a model with the other output: never drawn, sure or not
             return None, "other"
         if not sure:

@@ -131,18 +131,22 @@ class Classifier:
         """(views, points, 3) normalised network inputs of one cloud, and its first
         resample in metres (what the size features are measured on)."""
         arr = check_points(points, source)
-        if frame == "ground":
-            arr = ground_to_zup(arr)
-        elif frame != "zup":
+        if frame not in ("zup", "ground"):
             raise InputError(f"frame must be 'zup' or 'ground', got {frame!r}")
         n = self.points
-        if float(np.ptp(arr[:: max(1, len(arr) // 1000)], axis=0).max()) <= 0 and float(np.ptp(arr, axis=0).max()) <= 0:
+        # (one point repeated: a spread of 0 on every axis; a frame change keeps the spreads)
+        probe = arr[:: max(1, len(arr) // 1000)]
+        if not (probe.max(axis=0) > probe.min(axis=0)).any() and not (arr.max(axis=0) > arr.min(axis=0)).any():
             raise InputError("all points are the same point", source)
         out = np.empty((self.views, n, 3), np.float32)
         first = None
         for v in range(self.views):
-            # fixed seed: the same cloud always gets the same answer
+            # fixed seed: the same cloud always gets the same answer. The resample draws
+            # indices only, so it is taken first and only its n points change frame (the
+            # same points as turning the whole cloud first, at a fraction of the copy)
             sub = resample(arr, n, np.random.default_rng(v))
+            if frame == "ground":
+                sub = ground_to_zup(sub)
             if v == 0:
                 first = sub
             a = 2 * np.pi * v / self.views

@@ -87,18 +87,24 @@ def tread_levels(y: np.ndarray) -> list[float]:
     window within 4 cm.
     """
     y = np.asarray(y, dtype=np.float64)
-    y = y[np.isfinite(y)]
+    if not np.isfinite(y.sum()):  # NaN and inf propagate through the sum: one pass when clean
+        y = y[np.isfinite(y)]
     if len(y) < 2 * MIN_TREAD_POINTS:
         return []
     lo = float(y.min()) - RING_BINS[1] * BIN_M
     nb = int(np.ceil((float(y.max()) - lo) / BIN_M)) + RING_BINS[1] + 1
-    counts = np.bincount(((y - lo) / BIN_M).astype(np.int64), minlength=nb).astype(np.float64)
-    w = 2 * HALF_WINDOW_BINS + 1
-    window = np.convolve(counts, np.ones(w), mode="same")
     need = max(MIN_TREAD_POINTS, MIN_TREAD_SHARE * len(y))
     r0, r1 = RING_BINS
+    w = 2 * HALF_WINDOW_BINS + 1
+    # the counts with r1 zero bins either side (the ring's padding; bins below lo are empty)
+    padded = np.zeros(nb + 2 * r1)
+    padded[r1 : r1 + nb] = np.bincount(((y - lo) / BIN_M).astype(np.int64), minlength=nb)
+    csum = np.concatenate([[0.0], np.cumsum(padded)])
+    # each bin's window (+- HALF_WINDOW_BINS): a difference of the running sum (integers: exact)
+    window = csum[r1 + HALF_WINDOW_BINS + 1 : r1 + HALF_WINDOW_BINS + 1 + nb] - csum[r1 - HALF_WINDOW_BINS : r1 - HALF_WINDOW_BINS + nb]
+    if not (window >= need).any():  # no bin holds a tread's points: the common case, done cheaply
+        return []
     # the ring's median for every bin at once: a sliding view over the zero-padded counts
-    padded = np.concatenate([np.zeros(r1), counts, np.zeros(r1)])
     view = np.lib.stride_tricks.sliding_window_view(padded, 2 * r1 + 1)
     ring = np.concatenate([view[:, : r1 - r0 + 1], view[:, r1 + r0:]], axis=1)
     background = np.median(ring, axis=1) * w
@@ -149,8 +155,9 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     pts = np.asarray(points).reshape(-1, 3)
     # a strided subset keeps the spatial spread; 8000 points hold a tread of 1.5 % with 120
     pts = pts[:: -(-len(pts) // MAX_POINTS)] if len(pts) > MAX_POINTS else pts
-    pts = pts[np.isfinite(pts).all(axis=1)].astype(np.float64)
-    y = pts[:, 1]
+    if not np.isfinite(pts).all():  # one pass over the whole array when clean (segments are)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+    y = pts[:, 1].astype(np.float64)  # the heights decide; x and z are read only for a flight
     levels = [v for v in tread_levels(y) if (v < -RISER_M[0] / 2 if below_floor else v > RISER_M[0] / 2)]
     first = any(RISER_M[0] <= abs(v) <= RISER_M[1] for v in levels)
     if len(levels) < 2:
@@ -177,6 +184,7 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     # "treads" 2.3-5 risers up. A flight whose first steps the image's bottom edge hides is
     # left to the network.
     k = abs(best[-1] if below_floor else best[0]) / riser
+    pts = pts.astype(np.float64)
     if not 0.6 <= k <= MAX_FIRST_RISERS:
         return Treads(tuple(best), why=f"nearest tread {k:.2f} risers from the floor", riser_m=riser,
                       first_step=first)
