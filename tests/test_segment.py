@@ -221,3 +221,19 @@ def test_random_input_never_crashes(seed, h, w, scale, nan_frac, method):
     valid = occ & np.isfinite(pts[..., 1])
     assert (seg.labels[~valid] == -1).all()
     assert set(np.unique(seg.labels[seg.labels >= 0])) == set(range(seg.n_segments))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 60), st.lists(st.tuples(st.integers(0, 59), st.integers(0, 59)), max_size=80))
+def test_join_components_numbers_as_scipy_does(n, edges):
+    """The bridges' component join (segment._join_components) is scipy's
+    connected_components, numbering included (the segments' order rests on it)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    edges = [(a % n, c % n) for a, c in edges]
+    ea = np.array([a for a, _ in edges], dtype=np.int64)
+    ec = np.array([c for _, c in edges], dtype=np.int64)
+    want_n, want = connected_components(coo_matrix((np.ones(len(edges)), (ea, ec)), shape=(n, n)), directed=False)
+    got_n, got = segment._join_components(n, ea, ec)
+    assert got_n == want_n and np.array_equal(got, want)

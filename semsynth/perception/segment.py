@@ -122,10 +122,68 @@ def _relabel(labels: np.ndarray, min_pixels: int) -> tuple[np.ndarray, int, np.n
     return out.reshape(labels.shape), int(keep.size), counts[keep].astype(np.int64)
 
 
+@dataclass
+class _Blocks:
+    """The fast method's segments on its block grid, before they are painted on the pixels
+    (:func:`_paint`): the numbering can then change on the blocks, not on every pixel."""
+
+    label: np.ndarray  # (hb, wb) int32: segment 0..k-1 by decreasing size, -1 none
+    k: int
+    counts: np.ndarray  # exact pixels per segment (k,)
+    far: tuple[np.ndarray, np.ndarray]  # rows, columns of the pixels a depth edge drops
+    block: int
+
+
 def _fast(
     points: np.ndarray, occ: np.ndarray, p: SegmentParams, camera_height_m: float | None = None
 ) -> tuple[np.ndarray, int, np.ndarray]:
     """Labels (H, W) int32 0..K-1 by decreasing size (-1 none), K and the sizes."""
+    blocks = _fast_blocks(points, occ, p, camera_height_m)
+    return _paint(blocks, occ), blocks.k, blocks.counts
+
+
+def _paint(blocks: _Blocks, occ: np.ndarray) -> np.ndarray:
+    """Each occupied pixel takes its block's label, but the depth edges' far pixels."""
+    h, w = occ.shape
+    hb, wb = blocks.label.shape
+    b = blocks.block
+    lab = cv2.resize(blocks.label, (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
+    lab[blocks.far] = -1
+    lab = lab[:h, :w]
+    np.copyto(lab, np.int32(-1), where=~occ)
+    return lab
+
+
+def _join_components(n: int, ea: np.ndarray, ec: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of nodes 0..n-1 under the edges (ea[i], ec[i]): their count and
+    each node's component, numbered by its lowest node (the numbering of scipy's
+    ``connected_components``, which this replaces: its sparse-matrix set-up cost ~0.4 ms
+    per call on the real frame's few hundred components, measured here).
+
+    Every node points at a lower (or the same) node of its component; each round hooks the
+    two ends of every edge onto the lower of their roots, then jumps pointers to the roots,
+    until every edge's ends share a root: the lowest node of the component."""
+    root = np.arange(n)
+    while True:
+        ra, rc = root[ea], root[ec]
+        if np.array_equal(ra, rc):
+            break
+        lo = np.minimum(ra, rc)
+        np.minimum.at(root, ra, lo)
+        np.minimum.at(root, rc, lo)
+        while True:
+            nxt = root[root]
+            if np.array_equal(nxt, root):
+                break
+            root = nxt
+    uniq, inverse = np.unique(root, return_inverse=True)
+    return int(uniq.size), inverse
+
+
+def _fast_blocks(
+    points: np.ndarray, occ: np.ndarray, p: SegmentParams, camera_height_m: float | None = None
+) -> _Blocks:
+    """:func:`_fast` up to the pixels: its segments on the block grid."""
     h, w = occ.shape
     b = max(1, int(p.block))
     hb, wb = -(-h // b), -(-w // b)
@@ -138,11 +196,12 @@ def _fast(
     mean_p = cv2.resize(pp, (wb, hb), interpolation=cv2.INTER_AREA)
     frac = cv2.resize(oo, (wb, hb), interpolation=cv2.INTER_AREA)
     has = frac > 0
-    n = int(has.sum())
-    if n == 0:
-        return np.full((h, w), -1, dtype=np.int32), 0, np.zeros(0, dtype=np.int64)
-    rep = np.full((hb, wb, 3), np.nan, dtype=np.float32)
-    rep[has] = mean_p[has] / frac[has][:, None]
+    none = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
+    if not has.any():
+        return _Blocks(np.full((hb, wb), -1, dtype=np.int32), 0, np.zeros(0, dtype=np.int64), none, b)
+    # block means; an empty block is 0 / 0 = NaN (what marks "no representative")
+    with np.errstate(invalid="ignore"):
+        rep = mean_p / frac[..., None]
     # expected spacing of neighbouring blocks on a surface: block * range / focal; the
     # range is approximated by the horizontal distance (exact enough for a tolerance)
     spacing = (b / p.focal_px) * np.hypot(rep[..., 0], rep[..., 2])
@@ -193,13 +252,9 @@ def _fast(
     comp_blocks = comp_img[0::2, 0::2]
     if bridges:
         # merge the components the bridges link (a graph over components: small)
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
         ea = np.concatenate([comp_blocks.ravel()[a] for a, _ in bridges])
         ec = np.concatenate([comp_blocks.ravel()[c] for _, c in bridges])
-        graph = coo_matrix((np.ones(ea.size, dtype=np.int8), (ea, ec)), shape=(n_comp, n_comp))
-        n_comp, merged = connected_components(graph, directed=False)
+        n_comp, merged = _join_components(n_comp, ea, ec)
         comp_blocks = merged.astype(np.int32)[comp_blocks]
     comp = comp_blocks[has]
     # sizes in pixels, relabel by decreasing size, drop small ones (on blocks: cheap)
@@ -211,9 +266,8 @@ def _fast(
     lut[keep] = np.arange(keep.size, dtype=np.int32)
     block_label = np.full((hb, wb), -1, dtype=np.int32)
     block_label[has] = lut[comp]
-    # per pixel: its block's label; in the few blocks whose points spread wider than
-    # pixel_eps (a block across a depth edge), only the pixels near the block mean keep it
-    lab = cv2.resize(block_label, (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
+    # per pixel: its block's label (_paint); in the few blocks whose points spread wider
+    # than pixel_eps (a block across a depth edge), only the pixels near the block mean keep it
     # exact pixel counts per kept segment: the blocks' occupied counts, less the pixels
     # the depth-edge refinement below drops (no pass over the frame for it)
     k = int(keep.size)
@@ -224,9 +278,10 @@ def _fast(
     # most, and one channel costs a third of three
     zz = pp[..., 2]
     mean_z2 = cv2.resize(zz * zz, (wb, hb), interpolation=cv2.INTER_AREA)
-    var = np.zeros((hb, wb), dtype=np.float32)
-    var[has] = mean_z2[has] / frac[has] - rep[has][:, 2] ** 2
-    bi, bj = np.nonzero(var > np.float32((p.pixel_eps_m / 2) ** 2))
+    with np.errstate(invalid="ignore"):  # NaN on empty blocks: never above the bound
+        var = mean_z2 / frac - rep[..., 2] ** 2
+        bi, bj = np.nonzero(var > np.float32((p.pixel_eps_m / 2) ** 2))
+    far_px = none
     if bi.size:
         off = np.arange(b)
         rr = np.broadcast_to(bi[:, None, None] * b + off[None, :, None], (bi.size, b, b)).ravel()
@@ -234,24 +289,22 @@ def _fast(
         centre = np.repeat(rep[bi, bj], b * b, axis=0)
         d2 = ((pp[rr, cc] - centre) ** 2).sum(axis=1)
         far = (d2 >= np.float32(p.pixel_eps_m ** 2)) & (oo[rr, cc] > 0)
-        gone = lab[rr[far], cc[far]]
+        far_px = (rr[far], cc[far])
+        gone = np.repeat(block_label[bi, bj], b * b)[far]  # each far pixel's block label
         gone = gone[gone >= 0]
         if gone.size:
             counts -= np.bincount(gone, minlength=k)[:k]
-        lab[rr[far], cc[far]] = -1
-    lab = lab[:h, :w]
-    np.copyto(lab, np.int32(-1), where=~occ)
     # block sizes decided the order and the minimum; renumber by the exact counts if
-    # the dropped edge pixels change either
+    # the dropped edge pixels change either (on the blocks: the pixels are painted after)
     if k and ((counts < max(1, p.min_pixels)).any() or (np.diff(counts) > 0).any()):
         order = np.argsort(-counts, kind="stable")
         order = order[counts[order] >= max(1, p.min_pixels)]
         lut = np.full(k + 1, -1, dtype=np.int32)
         lut[order + 1] = np.arange(order.size, dtype=np.int32)
-        lab = lut[lab + 1]
+        block_label = lut[block_label + 1]
         k = int(order.size)
         counts = counts[order]
-    return lab, k, counts
+    return _Blocks(block_label, k, counts, far_px, b)
 
 
 def _dbscan(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> np.ndarray:
@@ -319,27 +372,57 @@ def _segment_apart(
     on a tie (what a relabelling pass over the joined image gives, without that pass).
     """
     pts = points.astype(np.float32, copy=False)
-    # the masks are checked already (segment): the layers go straight to the method
-    rest = _layer(pts, occ & ~apart, method, params, camera_height_m)
     b = max(1, int(params.block)) if method == "fast" else 1
     rows = np.flatnonzero(apart.any(axis=1))
     cols = np.flatnonzero(apart.any(axis=0))
     box = np.s_[(rows[0] // b) * b : rows[-1] + 1, (cols[0] // b) * b : cols[-1] + 1]
-    own = _layer(pts[box], np.ascontiguousarray(apart[box]), method, params, camera_height_m)
+    rest_occ, own_occ = occ & ~apart, np.ascontiguousarray(apart[box])
+    if method == "fast":
+        return _fast_apart(pts, rest_occ, own_occ, box, params, camera_height_m)
+    # the masks are checked already (segment): the layers go straight to the method
+    rest = _layer(pts, rest_occ, method, params, camera_height_m)
+    own = _layer(pts[box], own_occ, method, params, camera_height_m)
     if own.n_segments == 0:
         return Segmentation(rest.labels, method, rest.n_segments, rest.sizes, apart_ids=())
     n_rest = rest.n_segments
-    sizes = np.concatenate([rest.sizes, own.sizes])
-    order = np.argsort(-sizes, kind="stable")
-    rank = np.empty(order.size, dtype=np.int32)
-    rank[order] = np.arange(order.size, dtype=np.int32)
+    rank, sizes = _joint_rank(rest.sizes, own.sizes)
     lut = np.concatenate([np.array([-1], dtype=np.int32), rank[:n_rest]])
     labels = lut[rest.labels + 1]
     own_lab = own.labels
     on = own_lab >= 0
     labels[box][on] = rank[n_rest + own_lab[on]]
-    return Segmentation(labels=labels, method=method, n_segments=int(order.size), sizes=sizes[order],
+    return Segmentation(labels=labels, method=method, n_segments=int(rank.size), sizes=sizes,
                         apart_ids=tuple(int(v) for v in np.sort(rank[n_rest:])))
+
+
+def _joint_rank(rest_sizes: np.ndarray, own_sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The joined numbering of two layers' segments: largest first, the rest's before the
+    apart ones' on a tie (stable). Returns the new id of each (rest first) and the sizes."""
+    sizes = np.concatenate([rest_sizes, own_sizes])
+    order = np.argsort(-sizes, kind="stable")
+    rank = np.empty(order.size, dtype=np.int32)
+    rank[order] = np.arange(order.size, dtype=np.int32)
+    return rank, sizes[order]
+
+
+def _fast_apart(pts: np.ndarray, rest_occ: np.ndarray, own_occ: np.ndarray, box: tuple, params: SegmentParams,
+                camera_height_m: float | None) -> Segmentation:
+    """_segment_apart for the fast method: both layers are numbered jointly on their block
+    grids and painted once (the same labels as painting each and relabelling the pixels)."""
+    rest = _fast_blocks(pts, rest_occ, params, camera_height_m)
+    own = _fast_blocks(pts[box], own_occ, params, camera_height_m)
+    if own.k == 0:
+        return Segmentation(_paint(rest, rest_occ), "fast", rest.k, rest.counts, apart_ids=())
+    rank, sizes = _joint_rank(rest.counts, own.counts)
+    none = np.array([-1], dtype=np.int32)
+    rest.label = np.concatenate([none, rank[: rest.k]])[rest.label + 1]
+    own.label = np.concatenate([none, rank[rest.k :]])[own.label + 1]
+    labels = _paint(rest, rest_occ)
+    own_lab = _paint(own, own_occ)
+    on = own_lab >= 0
+    labels[box][on] = own_lab[on]
+    return Segmentation(labels=labels, method="fast", n_segments=int(rank.size), sizes=sizes,
+                        apart_ids=tuple(int(v) for v in np.sort(rank[rest.k :])))
 
 
 def _layer(pts: np.ndarray, occ: np.ndarray, method: str, params: SegmentParams,
