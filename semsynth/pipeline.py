@@ -322,17 +322,27 @@ class Pipeline:
         geometry) is not drawn as furniture either (label_reason "wall"), unless its treads
         make a flight: the real Kinect frame's wall came out as stairs at p = 0.97.
 
-        The network is not asked about walls and stairwells: their label hangs on their
-        treads alone (a wall is stairs when its treads make a flight, a stairwell always
-        is), so its answer could change nothing drawn, and skipping it saves a fifth of
-        the stage on the real Kinect frame (2 walls of 11 segments). Their ``prediction``
-        is None, so scene.json's ``raw_label`` and ``prob`` are null there: null means
-        "not classified" (no classifier, a wall, a stairwell), ``label_reason`` says which.
+        The network is not asked where its answer could change nothing drawn: on walls and
+        stairwells (their label hangs on their treads alone: a wall is stairs when its
+        treads make a flight, a stairwell always is), and, for weights without the other
+        output, on a tall segment cut by the image top whose treads show neither a flight
+        nor a first step (it stays unlabelled whatever the network says: see _verdict).
+        On the real Kinect frame that is 5 of its 11 segments, half the stage. Their
+        ``prediction`` is None, so scene.json's ``raw_label`` and ``prob`` are null there:
+        null means "not classified", ``label_reason`` says why (no_classifier, wall,
+        cut_by_image_top; a stairwell is labelled stairs).
         """
         stairwells = stairwells or {}
         walls = walls or set()
         results: list[Prediction | None] = [None] * len(segments)
-        ask = [i for i, s in enumerate(segments) if s.id not in walls and s.id not in stairwells]
+        early: dict[int, Treads] = {}  # treads looked for before the network (cut, tall segments)
+        cut_rule = self.classifier is not None and not getattr(self.classifier, "has_other", False)
+        for i, s in enumerate(segments):
+            if cut_rule and s.id in cut_by_top and s.height_m >= STRUCTURE_MIN_HEIGHT_M \
+                    and s.id not in walls and s.id not in stairwells:
+                early[i] = find_treads(s.points)
+        ask = [i for i, s in enumerate(segments) if s.id not in walls and s.id not in stairwells
+               and (i not in early or early[i].flight or early[i].first_step)]
         if self.classifier is not None and ask:
             # ground-frame points (y up); the classifier turns them to its +z-up frame
             preds = self.classifier.predict_batch([segments[i].points for i in ask], frame="ground")
@@ -340,12 +350,17 @@ class Pipeline:
                 results[i] = r
         no_treads = Treads()
         out: list[SegmentLabel] = []
-        for s, r in zip(segments, results, strict=True):
+        for i, (s, r) in enumerate(zip(segments, results, strict=True)):
             wall = s.id in walls
             # treads matter only on a wall, or where the network says stairs or is unsure
             look = self.classifier is not None and (
                 wall or (r is not None and (r.label == SemanticClass.STAIRS or r.prob < self.prob_threshold)))
-            treads = stairwells.get(s.id) or (find_treads(s.points) if look else no_treads)
+            if s.id in stairwells:
+                treads = stairwells[s.id]
+            elif i in early and (look or r is None):  # looked for already
+                treads = early[i]
+            else:
+                treads = find_treads(s.points) if look else no_treads
             label, reason = self._verdict(s, r, s.id in cut_by_top, treads, s.id in stairwells, wall)
             if label == SemanticClass.STAIRS and treads.flight:
                 label = resolve_stairs(label, below_floor=treads.direction == "down")
@@ -366,6 +381,8 @@ class Pipeline:
             return None, "no_classifier"
         if wall:  # the room's wall by its geometry: stairs only by its treads (not classified)
             return (SemanticClass.STAIRS, None) if treads.flight else (None, "wall")
+        if r is None:  # not classified: tall, cut by the image top, no flight nor first step
+            return None, "cut_by_image_top"
         sure = r.prob >= self.prob_threshold
         if treads.flight and (r.label == SemanticClass.STAIRS or not sure):
             return SemanticClass.STAIRS, None

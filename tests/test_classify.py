@@ -209,8 +209,10 @@ def test_real_frame_has_no_false_labels(clf, real_depth_path):
     wall = max(res.scene["segments"], key=lambda s: s["n_points"])
     # the wall: rejected by the network itself when it was one segment with the curtains
     # (p = 0.33); segmented apart as the room's wall (perception.walls) the network calls it
-    # stairs at p = 0.97 (measured), and the wall rule (and the missing treads) keep it off
-    assert wall["height_m"] > 1.4 and (wall["prob"] < 0.85 or wall["label_reason"] == "wall")
+    # stairs at p = 0.97 (measured), and the wall rule (and the missing treads) keep it off;
+    # walls and tall segments cut by the top without treads are not classified at all
+    assert wall["height_m"] > 1.4 and wall["label"] is None
+    assert wall["label_reason"] in ("wall", "cut_by_image_top") or wall["prob"] < 0.85
     on_wall = {s["id"] for s in res.scene["segments"] if s["label_reason"] == "wall"}
     # the network without the rule: what passes 0.85 besides the chair is only what the
     # rule catches (measured: the curtains, put_in at 0.8505; the wall 0.33, clutter <= 0.52)

@@ -222,13 +222,13 @@ def test_real_chair_is_labelled_sit_above_the_threshold(semantic, real_depth_pat
     result = semantic.run(real_depth_path)
     chair = _chair(result)
     assert chair["label"] == "sit" and chair["prob"] > 0.85 and chair["fine_label"] in ("chair", "stool")
-    # the wall and curtains go on above the view: no furniture label drawn; the curtains are
-    # classified, the room's walls (label_reason "wall") are not (Pipeline._classify)
+    # the wall and curtains go on above the view: no furniture label drawn, and with no
+    # treads there the network is not even asked (Pipeline._classify): raw_label null
     top = set(np.unique(result.segmentation.labels[:3]).tolist())
     walls = [s for s in result.scene["segments"] if s["id"] in top and s["height_m"] >= 1.4]
-    assert walls and all(s["label"] is None for s in walls)
-    assert all((s["fine_label"] is None) == (s["label_reason"] == "wall") for s in walls)
-    assert any(s["label_reason"] == "wall" for s in walls) and any(s["fine_label"] for s in walls)
+    assert walls and all(s["label"] is None and s["treads"] == 0 for s in walls)
+    assert all(s["fine_label"] is None and s["label_reason"] in ("wall", "cut_by_image_top") for s in walls)
+    assert {s["label_reason"] for s in walls} == {"wall", "cut_by_image_top"}
     r, c = chair["pin"]
     pattern = semantic.label_set.label_for("sit").pattern
     window = result.pins[r - 2 : r + 3, c - 2 : c + 3]

@@ -78,6 +78,10 @@ class Treads:
         return "down" if np.mean(self.levels_m) < 0 else "up"
 
 
+# offsets of a bin's ring in the counts padded by RING_BINS[1] zeros either side
+_RING = np.r_[0 : RING_BINS[1] - RING_BINS[0] + 1, RING_BINS[1] + RING_BINS[0] : 2 * RING_BINS[1] + 1]
+
+
 def tread_levels(y: np.ndarray) -> list[float]:
     """Heights of the level surfaces in a cloud's heights ``y``.
 
@@ -104,11 +108,15 @@ def tread_levels(y: np.ndarray) -> list[float]:
     window = csum[r1 + HALF_WINDOW_BINS + 1 : r1 + HALF_WINDOW_BINS + 1 + nb] - csum[r1 - HALF_WINDOW_BINS : r1 - HALF_WINDOW_BINS + nb]
     if not (window >= need).any():  # no bin holds a tread's points: the common case, done cheaply
         return []
-    # the ring's median for every bin at once: a sliding view over the zero-padded counts
-    view = np.lib.stride_tricks.sliding_window_view(padded, 2 * r1 + 1)
-    ring = np.concatenate([view[:, : r1 - r0 + 1], view[:, r1 + r0:]], axis=1)
-    background = np.median(ring, axis=1) * w
-    peak_max = np.lib.stride_tricks.sliding_window_view(np.concatenate([np.zeros(4), window, np.zeros(4)]), 9).max(axis=1)
+    # the ring's median for every bin at once, gathered from the zero-padded counts (bin i
+    # sits at padded[r1 + i]; its ring at padded[i + _RING]); the median is the mean of the
+    # two middle values (one for an odd count), as np.median takes it (integers: exact)
+    ring = np.sort(padded[np.arange(nb)[:, None] + _RING], axis=1)
+    m = _RING.size
+    background = (ring[:, (m - 1) // 2] + ring[:, m // 2]) / 2 * w
+    # the largest window within 4 bins either side (zeros beyond the ends)
+    wp = np.concatenate([np.zeros(4), window, np.zeros(4)])
+    peak_max = wp[np.arange(nb)[:, None] + np.arange(9)].max(axis=1)
     hits = np.flatnonzero((window >= need) & (window >= PEAK_GAIN * np.maximum(background, 1.0)) & (window >= peak_max))
     levels = []
     for i in hits:

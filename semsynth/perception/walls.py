@@ -65,8 +65,10 @@ def _lines(xz: np.ndarray, rng: np.random.Generator, min_points: int) -> list[tu
             break
         n = np.stack([-d[ok, 1], d[ok, 0]], axis=1) / norm[ok, None]
         c = (n * pts[i[ok, 0]]).sum(axis=1)
-        dist = np.abs(pts @ n.T - c)
-        support = (dist < INLIER_M).sum(axis=0)
+        dist = pts @ n.T  # |p . n - c| for every point and draw, in place (no temporaries)
+        dist -= c
+        np.abs(dist, out=dist)
+        support = np.count_nonzero(dist < INLIER_M, axis=0)
         best = int(np.argmax(support))
         inl = dist[:, best] < INLIER_M
         if support[best] < min_points:
