@@ -156,7 +156,7 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> float:
 def _point_to_edges(p: np.ndarray, poly: np.ndarray) -> float:
     """Smallest distance from any point of ``p`` (m, 2) to the closed polyline ``poly`` (k, 2)."""
     a = poly.astype(np.float64)
-    d = np.roll(a, -1, axis=0) - a
+    d = np.concatenate([a[1:], a[:1]]) - a  # each edge: the next vertex less this one
     rel = p.astype(np.float64)[:, None, :] - a[None, :, :]
     t = np.clip((rel * d).sum(axis=2) / np.maximum((d * d).sum(axis=1), 1e-18), 0.0, 1.0)
     return float(np.sqrt(((rel - t[..., None] * d) ** 2).sum(axis=2).min()))
@@ -281,10 +281,12 @@ def merge_pieces(
             tiny = areas[b.id] < SMALL_AREA_M2 and (b.height_m - b.min_y_m) >= np.sqrt(areas[b.id])
             like = small >= LIKE_SIZED * large
             join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b)))
-            gap = 0.0 if join else (_distance(ha, hb) if tiny else np.inf)
+            dist = _distance(ha, hb) if not join and tiny else None  # computed once per pair
+            gap = 0.0 if join else (dist if dist is not None else np.inf)
             if not join and gap <= TOUCH_M and not _part_of(a, b):
                 gap = np.inf  # beside it, not under its top nor on it: an object of its own
-            if not join and gap > TOUCH_M and b.min_y_m >= LIFT_M and _distance(ha, hb) <= FLIGHT_GAP_M:
+            if not join and gap > TOUCH_M and b.min_y_m >= LIFT_M and \
+                    (dist if dist is not None else _distance(ha, hb)) <= FLIGHT_GAP_M:
                 # the steps of one flight: a piece off the floor, beyond and above a flight's
                 # treads, that its footprint reaches, is the flight's upper part
                 join = _beyond(a, b) and _is_flight(a)

@@ -276,8 +276,9 @@ def _fast_blocks(
     np.add.at(counts, block_label[has][kept], px[kept])
     # spread from the forward coordinate alone (E[z^2] - E[z]^2): a depth edge changes it
     # most, and one channel costs a third of three
-    zz = pp[..., 2]
-    mean_z2 = cv2.resize(zz * zz, (wb, hb), interpolation=cv2.INTER_AREA)
+    zz = cv2.extractChannel(pp, 2)  # contiguous: squaring a strided channel costs twice as much
+    np.multiply(zz, zz, out=zz)
+    mean_z2 = cv2.resize(zz, (wb, hb), interpolation=cv2.INTER_AREA)
     with np.errstate(invalid="ignore"):  # NaN on empty blocks: never above the bound
         var = mean_z2 / frac - rep[..., 2] ** 2
         bi, bj = np.nonzero(var > np.float32((p.pixel_eps_m / 2) ** 2))
