@@ -246,3 +246,26 @@ def test_cli_classify(tmp_path, capsys, held_out_whole):
         assert main(["classify", str(tmp_path / bad)]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and bad in err
+
+
+def test_batched_prep_is_the_per_view_rule(clf):
+    """The batch's normalisation (normalize_views) and the resample-then-turn order of
+    _prepare give the very numbers of the training rule: resample, turn to +z up, turn
+    about the vertical, pointnet.normalize, one view at a time."""
+    from semsynth.learning.classify import normalize_views
+    from semsynth.learning.pointnet import normalize, resample
+
+    rng = np.random.default_rng(3)
+    clouds = [(rng.normal(size=(n, 3)) * rng.uniform(0.05, 2, 3) + rng.uniform(-3, 3, 3)).astype(np.float32)
+              for n in (60, 383, 384, 5000, 20000)]
+    batch = np.stack([c[:384] if len(c) >= 384 else resample(c, 384, rng) for c in clouds])
+    assert np.array_equal(normalize_views(batch), np.stack([normalize(v) for v in batch]))
+    for c in clouds:
+        got, first = clf._prepare(c, "ground", None)
+        for v in range(clf.views):
+            sub = ground_to_zup(resample(c, clf.points, np.random.default_rng(v)))
+            a = 2 * np.pi * v / clf.views
+            turn = np.array([[np.cos(a), np.sin(a), 0], [-np.sin(a), np.cos(a), 0], [0, 0, 1]], np.float32)
+            assert np.array_equal(got[v], normalize(sub @ turn))
+            if v == 0:
+                assert np.array_equal(first, sub)

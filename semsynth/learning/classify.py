@@ -50,7 +50,7 @@ from semsynth.classes import (
     SemanticClass,
 )
 from semsynth.errors import InputError
-from semsynth.learning.pointnet import PointNet, fold_batchnorm, normalize, resample, size_features
+from semsynth.learning.pointnet import PointNet, fold_batchnorm, resample, size_features
 from semsynth.learning.shapes.views import ground_to_zup
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
@@ -58,6 +58,12 @@ DEFAULT_WEIGHTS = WEIGHTS_DIR / "pointnet_semsynth.pt"
 MIN_POINTS = 50  # issue #3: fewer points than this say nothing about a shape
 MAX_POINTS = 200_000  # issue #3: a whole 640 x 480 frame's worth of one segment, roughly
 DEFAULT_VIEWS = 2  # test-time views; measured here: see docs/MODEL_CARD.md
+# Clouds per forward pass. Measured here on the real Kinect frame's 6 classified segments
+# (12 views), right after a pipeline run as in Pipeline.run: 4.45 ms for one pass of all,
+# 4.16 / 3.54 / 4.36 ms in passes of 3 / 2 / 1 clouds (2.85-3.06 ms run back to back, where
+# one pass is as fast): the 256-wide per-point features of a whole batch (4.7 MB) come back
+# cold after the other stages.
+CHUNK_CLOUDS = 2
 
 __all__ = ["Classifier", "Prediction", "load_default", "load", "ground_to_zup", "check_points"]
 
@@ -126,17 +132,24 @@ class Classifier:
         if not self.temperature > 0:
             raise InputError(f"calibration temperature must be > 0, got {self.temperature}")
         self.threshold: float | None = cal.get("threshold")
+        # view v turned about the vertical by 360 v / views degrees
+        self._turns = []
+        for v in range(self.views):
+            a = 2 * np.pi * v / self.views
+            c, s = np.cos(a), np.sin(a)
+            self._turns.append(np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float32))
 
-    def _prepare(self, points, frame: str, source: str | None) -> tuple[np.ndarray, np.ndarray]:
+    def _prepare(self, points, frame: str, source: str | None, normalise: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """(views, points, 3) normalised network inputs of one cloud, and its first
-        resample in metres (what the size features are measured on)."""
+        resample in metres (what the size features are measured on). ``normalise=False``
+        leaves the views in metres, for :func:`normalize_views` over a whole batch."""
         arr = check_points(points, source)
         if frame not in ("zup", "ground"):
             raise InputError(f"frame must be 'zup' or 'ground', got {frame!r}")
         n = self.points
-        # (one point repeated: a spread of 0 on every axis; a frame change keeps the spreads)
+        # (one point repeated: no point differs from the first; a frame change keeps that)
         probe = arr[:: max(1, len(arr) // 1000)]
-        if not (probe.max(axis=0) > probe.min(axis=0)).any() and not (arr.max(axis=0) > arr.min(axis=0)).any():
+        if not (probe != probe[0]).any() and not (arr != arr[0]).any():
             raise InputError("all points are the same point", source)
         out = np.empty((self.views, n, 3), np.float32)
         first = None
@@ -149,10 +162,8 @@ class Classifier:
                 sub = ground_to_zup(sub)
             if v == 0:
                 first = sub
-            a = 2 * np.pi * v / self.views
-            c, s = np.cos(a), np.sin(a)
-            out[v] = normalize(sub @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float32))
-        return out, first
+            np.matmul(sub, self._turns[v], out=out[v])
+        return (normalize_views(out) if normalise else out), first
 
     def size_features(self, clouds: Sequence, frame: str = "zup") -> np.ndarray:
         """(len(clouds), 4) size features the network is given for each cloud: log height,
@@ -171,13 +182,17 @@ class Classifier:
             raise InputError("predict_batch takes a list of (N, 3) clouds; use predict for one cloud")
         if len(clouds) == 0:
             return []
-        prepared = [self._prepare(c, frame, f"cloud {i}") for i, c in enumerate(clouds)]
-        x = np.concatenate([p for p, _ in prepared])
+        prepared = [self._prepare(c, frame, f"cloud {i}", normalise=False) for i, c in enumerate(clouds)]
+        x = normalize_views(np.concatenate([p for p, _ in prepared]))
         size = None
         if self.model.n_size:  # one batched call: measured 3x cheaper than one per cloud
             size = size_features(np.stack([s for _, s in prepared])).repeat_interleave(self.views, dim=0)
+        xt = torch.from_numpy(x)
+        step = CHUNK_CLOUDS * self.views
         with torch.inference_mode():
-            logits = self.model(torch.from_numpy(x), size)[0]
+            # a few clouds at a time: their 256-wide per-point features stay small
+            logits = torch.cat([self.model(xt[i : i + step], None if size is None else size[i : i + step])[0]
+                                for i in range(0, len(x), step)])
             prob = torch.softmax(logits / self.temperature, dim=1).numpy()
         prob = prob.reshape(len(clouds), self.views, -1).mean(axis=1)
         out = []
@@ -192,6 +207,16 @@ class Classifier:
             out.append(Prediction(label, fine_label, float(sem[si]), fine_prob,
                                   {c: float(v) for c, v in zip(self.semantic_classes, sem, strict=True)}))
         return out
+
+
+def normalize_views(views: np.ndarray) -> np.ndarray:
+    """:func:`semsynth.learning.pointnet.normalize` of every cloud of a (B, N, 3) float32
+    batch at once: the same operations in the same order per cloud, so the same numbers
+    (tests/test_classify.py checks it), at a few numpy calls for the batch instead of
+    per cloud (~35 us each)."""
+    p = views - views.mean(axis=1, keepdims=True)
+    r = np.sqrt((p**2).sum(axis=2).max(axis=1))
+    return p / np.maximum(r, np.float32(1e-6))[:, None, None]
 
 
 def load(path: str | Path, views: int = DEFAULT_VIEWS) -> Classifier:
