@@ -240,14 +240,17 @@ def _fast_blocks(
                 # between the two blocks, not drawn through the empty block's node: a
                 # horizontal and a vertical bridge over the same empty block would meet
                 # there and join four blocks that are only pairwise close.
-                a, c = rep[:hb - 2 * dr, :wb - 2 * dc], rep[2 * dr:, 2 * dc:]
-                mid = ~has[dr:hb - dr, dc:wb - dc]
-                diff = a - c
-                thr = p.eps_m + 2 * spacing[:hb - 2 * dr, :wb - 2 * dc]
-                ok2 = mid & (np.einsum("ijk,ijk->ij", diff, diff) < thr * thr)
-                if ok2.any():
-                    ii, jj = np.nonzero(ok2)
-                    bridges.append((ii * wb + jj, (ii + 2 * dr) * wb + jj + 2 * dc))
+                # Only pairs of blocks with points around an empty one are tested (a few
+                # per cent of the grid): the same distances, on those pairs alone.
+                ii, jj = np.nonzero(~has[dr:hb - dr, dc:wb - dc] & has[:hb - 2 * dr, :wb - 2 * dc]
+                                    & has[2 * dr:, 2 * dc:])
+                if ii.size:
+                    diff = rep[ii, jj] - rep[ii + 2 * dr, jj + 2 * dc]
+                    thr = p.eps_m + 2 * spacing[ii, jj]
+                    ok2 = np.einsum("ij,ij->i", diff, diff) < thr * thr
+                    ii, jj = ii[ok2], jj[ok2]
+                    if ii.size:
+                        bridges.append((ii * wb + jj, (ii + 2 * dr) * wb + jj + 2 * dc))
     n_comp, comp_img = cv2.connectedComponents(img, connectivity=4, ltype=cv2.CV_32S)
     comp_blocks = comp_img[0::2, 0::2]
     if bridges:
