@@ -318,8 +318,9 @@ def merge_pieces(
     roots = sorted({int(g) for g in group if g >= 0}, key=lambda r: -counts[r])
     rank = {r: k for k, r in enumerate(roots)}
     new_id = np.array([rank[g] if g >= 0 else -1 for g in group], dtype=np.int64)
-    lut = np.concatenate([[-1], new_id]).astype(np.int32)
-    labels = lut.take(np.asarray(segmentation.labels) + np.int32(1))
+    # unlabelled (-1) takes the table's last entry (-1): no shifted copy of the frame
+    lut = np.concatenate([new_id, [-1]]).astype(np.int32)
+    labels = lut.take(np.asarray(segmentation.labels))
     new_sizes = np.array([counts[r] for r in roots], dtype=np.int64)
     t = thresholds or FeatureThresholds()
     parts: dict[int, list[SegmentFeatures]] = {}
