@@ -58,12 +58,6 @@ DEFAULT_WEIGHTS = WEIGHTS_DIR / "pointnet_semsynth.pt"
 MIN_POINTS = 50  # issue #3: fewer points than this say nothing about a shape
 MAX_POINTS = 200_000  # issue #3: a whole 640 x 480 frame's worth of one segment, roughly
 DEFAULT_VIEWS = 2  # test-time views; measured here: see docs/MODEL_CARD.md
-# Clouds per forward pass. Measured here on the real Kinect frame's 6 classified segments
-# (12 views), right after a pipeline run as in Pipeline.run: 4.45 ms for one pass of all,
-# 4.16 / 3.54 / 4.36 ms in passes of 3 / 2 / 1 clouds (2.85-3.06 ms run back to back, where
-# one pass is as fast): the 256-wide per-point features of a whole batch (4.7 MB) come back
-# cold after the other stages.
-CHUNK_CLOUDS = 2
 
 __all__ = ["Classifier", "Prediction", "load_default", "load", "ground_to_zup", "check_points"]
 
@@ -187,12 +181,12 @@ class Classifier:
         size = None
         if self.model.n_size:  # one batched call: measured 3x cheaper than one per cloud
             size = size_features(np.stack([s for _, s in prepared])).repeat_interleave(self.views, dim=0)
-        xt = torch.from_numpy(x)
-        step = CHUNK_CLOUDS * self.views
+        # one pass for the whole batch. Passes of 2 clouds made the network 0.9 ms faster on
+        # the real Kinect frame but the pipeline no faster: its other stages lost as much
+        # (measured here with benchmarks/pipeline.py --only-real: transform +0.5-1 ms,
+        # ground +1 ms; the allocator keeps less memory mapped between frames, assumed)
         with torch.inference_mode():
-            # a few clouds at a time: their 256-wide per-point features stay small
-            logits = torch.cat([self.model(xt[i : i + step], None if size is None else size[i : i + step])[0]
-                                for i in range(0, len(x), step)])
+            logits = self.model(torch.from_numpy(x), size)[0]
             prob = torch.softmax(logits / self.temperature, dim=1).numpy()
         prob = prob.reshape(len(clouds), self.views, -1).mean(axis=1)
         out = []
