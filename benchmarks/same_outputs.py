@@ -11,11 +11,9 @@ Frames: every folder of ../shared/data/real/ (depth.png with its camera.yaml), t
 Kinect chair frame (kinect1) and ``--frames`` rendered frames (benchmarks/pipeline.py's).
 Compared per frame: the pins, and per segment its id, label, label_reason, raw_label and
 treads; probabilities are compared to 1e-6 (a batch of other size may round differently).
-``--unclassified-ok``: a segment this checkout did not classify (raw_label null on a wall,
-a stairwell or a tall segment cut by the image top without treads, see Pipeline._classify)
-may differ from the reference in raw_label and prob, and a cut one in why it has no label
-(cut_by_image_top where the reference's network was unsure, say); the labels, treads and
-pins must still be the same.
+``--unclassified-ok``: a segment this checkout did not classify (raw_label null on a wall
+or a stairwell, see Pipeline._classify) may differ from the reference in raw_label and
+prob; the labels, treads and pins must still be the same.
 """
 
 from __future__ import annotations
@@ -60,10 +58,8 @@ def outputs(real_root: Path, n_frames: int) -> dict[str, tuple[np.ndarray, list[
 
 
 def _unclassified(seg: dict) -> bool:
-    """A segment the network was not asked about: a wall, a stairwell or a tall segment cut
-    by the image top (Pipeline._classify)."""
-    return seg["raw_label"] is None and (seg["label_reason"] in ("wall", "cut_by_image_top")
-                                         or seg["label"] == "stairs_down")
+    """A segment the network was not asked about: a wall or a stairwell (Pipeline._classify)."""
+    return seg["raw_label"] is None and (seg["label_reason"] == "wall" or seg["label"] == "stairs_down")
 
 
 def main() -> int:
@@ -94,9 +90,7 @@ def main() -> int:
             bad.append(f"{name}: pins differ in {int((pins != ref[f'pins/{name}']).sum())} pins")
         want = ref_segs[name]
         if args.unclassified_ok and len(segs) == len(want):
-            segs = [dict(s, raw_label=w["raw_label"], prob=w["prob"],
-                         label_reason=w["label_reason"] if s["label_reason"] == "cut_by_image_top" and w["label"] is None
-                         else s["label_reason"]) if _unclassified(s) else s
+            segs = [dict(s, raw_label=w["raw_label"], prob=w["prob"]) if _unclassified(s) else s
                     for s, w in zip(segs, want, strict=True)]
         if [{k: s[k] for k in FIELDS} for s in segs] != [{k: s[k] for k in FIELDS} for s in want]:
             bad.append(f"{name}: segments differ ({len(segs)} against {len(want)})")

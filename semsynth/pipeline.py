@@ -61,14 +61,6 @@ PROB_THRESHOLD = 0.85
 # down (one Kinect-noise sigma at 4 m is 23 mm; a stair riser is at least 100 mm).
 DROP_BELOW_M = 0.05
 
-# A segment with pixels in the image's top TOP_ROWS rows and taller than this is cut by the
-# view and left unlabelled (see Pipeline._classify), unless it is a stair flight (its treads
-# say so: a flight seen from its foot often rises out of the view). 1.4 m is above every
-# table, chair, sofa, bed, night stand and dresser in the shape generators' ranges
-# (Neufert); wardrobes and tall bookshelves (1.8-2.2 m) lose their label only when the
-# view cuts their top.
-TOP_ROWS = 3
-STRUCTURE_MIN_HEIGHT_M = 1.4
 
 # Frames are processed at every step-th pixel, the step that brings them nearest this many
 # pixels (see Pipeline.__init__): VGA, the Kinect v1 depth resolution the stages'
@@ -89,7 +81,6 @@ LABEL_REASONS = (
     "no_classifier",  # geometry only was asked for
     "below_threshold",  # the network's best class is under prob_threshold
     "other",  # the network says: no furniture (structure, clutter)
-    "cut_by_image_top",  # tall and cut by the image's top: a wall, a curtain, a door frame
     "stairs_without_treads",  # the network says stairs but no tread is seen one riser off the floor
     "wall",  # most of its pixels lie on a room wall (perception.walls) and it has no treads
 )
@@ -271,9 +262,7 @@ class Pipeline:
                     # kept apart, so whole: a union of pieces each under half on a wall is too
                     wall_ids = {int(merged.new_id[k]) for k in wall_ids if merged.new_id[k] >= 0}
             lap("features")
-            # segments reaching the image's top rows go on above the view (walls, curtains)
-            top = segmentation.labels[:TOP_ROWS]
-            labels = self._classify(segments, set(np.unique(top[top >= 0]).tolist()), stairwells, wall_ids)
+            labels = self._classify(segments, stairwells, wall_ids)
             lap("classify")
             if not segments:
                 warnings.append("no objects found above the ground")
@@ -298,7 +287,7 @@ class Pipeline:
     # -- stages -------------------------------------------------------------------
 
     def _classify(
-        self, segments: list[SegmentFeatures], cut_by_top: set[int], stairwells: dict[int, Treads] | None = None,
+        self, segments: list[SegmentFeatures], stairwells: dict[int, Treads] | None = None,
         walls: set[int] | None = None,
     ) -> list[SegmentLabel]:
         """Semantic label per segment, ``None`` below the probability threshold.
@@ -310,39 +299,32 @@ class Pipeline:
         treads one riser apart is not drawn: a phantom stair misleads a walker as much as a
         missed one (the network called a whiteboard and a cupboard wall stairs at p >= 0.9).
 
-        A tall segment cut by the top of the image (a wall, curtains, a door frame: it goes
-        on above what the camera sees) is classified but not labelled. The network knows
-        only furniture and stairs, so such a segment would be forced into one of them (the
-        real frame's wall came out as a wardrobe at p = 0.92), and a crop this severe is the
-        failure case the paper reports; as with a low probability, only its geometry is
-        mapped (paper: "only the second classification is maintained"). Weights with the
-        explicit ``other`` output say so themselves, in place of this rule: an ``other``
+        A stairs answer the treads contradict is read as the network's best other class
+        given that it is not stairs: p(c) / (1 - p(stairs)), Bayes' rule with the tread test
+        taken as sure, under the same threshold (on the real frames a sofa, a cupboard
+        wall and a desk came out as stairs at p = 0.91-0.98; measured on the 8 real frames
+        and 120 held-out rendered rooms, benchmarks/real_frames.py: one more furniture
+        object right on the real frames, none changed on the rendered ones, no label on
+        an ``other`` object). Weights with the explicit ``other`` output: an ``other``
         answer is never drawn as a label (label_reason "other"), whatever its probability.
+        There is no rule for tall segments cut by the image's top (walls, curtains): the
+        walls are found by their geometry (below), and the rule hid wardrobes the network
+        named right at p >= 0.86 (4 of 65 objects of 30 held-out rendered rooms).
         A segment mostly on a room wall (``walls``: perception.walls found the wall by its
         geometry) is not drawn as furniture either (label_reason "wall"), unless its treads
         make a flight: the real Kinect frame's wall came out as stairs at p = 0.97.
 
         The network is not asked where its answer could change nothing drawn: on walls and
         stairwells (their label hangs on their treads alone: a wall is stairs when its
-        treads make a flight, a stairwell always is), and, for weights without the other
-        output, on a tall segment cut by the image top whose treads show neither a flight
-        nor a first step (it stays unlabelled whatever the network says: see _verdict).
-        On the real Kinect frame that is 5 of its 11 segments, half the stage. Their
-        ``prediction`` is None, so scene.json's ``raw_label`` and ``prob`` are null there:
-        null means "not classified", ``label_reason`` says why (no_classifier, wall,
-        cut_by_image_top; a stairwell is labelled stairs).
+        treads make a flight, a stairwell always is). On the real Kinect frame that is 2 of
+        its 11 segments. Their ``prediction`` is None, so scene.json's ``raw_label`` and
+        ``prob`` are null there: null means "not classified", ``label_reason`` says why
+        (no_classifier, wall; a stairwell is labelled stairs).
         """
         stairwells = stairwells or {}
         walls = walls or set()
         results: list[Prediction | None] = [None] * len(segments)
-        early: dict[int, Treads] = {}  # treads looked for before the network (cut, tall segments)
-        cut_rule = self.classifier is not None and not getattr(self.classifier, "has_other", False)
-        for i, s in enumerate(segments):
-            if cut_rule and s.id in cut_by_top and s.height_m >= STRUCTURE_MIN_HEIGHT_M \
-                    and s.id not in walls and s.id not in stairwells:
-                early[i] = find_treads(s.points)
-        ask = [i for i, s in enumerate(segments) if s.id not in walls and s.id not in stairwells
-               and (i not in early or early[i].flight or early[i].first_step)]
+        ask = [i for i, s in enumerate(segments) if s.id not in walls and s.id not in stairwells]
         if self.classifier is not None and ask:
             # ground-frame points (y up); the classifier turns them to its +z-up frame
             preds = self.classifier.predict_batch([segments[i].points for i in ask], frame="ground")
@@ -350,18 +332,16 @@ class Pipeline:
                 results[i] = r
         no_treads = Treads()
         out: list[SegmentLabel] = []
-        for i, (s, r) in enumerate(zip(segments, results, strict=True)):
+        for s, r in zip(segments, results, strict=True):
             wall = s.id in walls
             # treads matter only on a wall, or where the network says stairs or is unsure
             look = self.classifier is not None and (
                 wall or (r is not None and (r.label == SemanticClass.STAIRS or r.prob < self.prob_threshold)))
             if s.id in stairwells:
                 treads = stairwells[s.id]
-            elif i in early and (look or r is None):  # looked for already
-                treads = early[i]
             else:
                 treads = find_treads(s.points) if look else no_treads
-            label, reason = self._verdict(s, r, s.id in cut_by_top, treads, s.id in stairwells, wall)
+            label, reason = self._verdict(r, treads, s.id in stairwells, wall)
             if label == SemanticClass.STAIRS and treads.flight:
                 label = resolve_stairs(label, below_floor=treads.direction == "down")
             else:
@@ -371,8 +351,7 @@ class Pipeline:
         return out
 
     def _verdict(
-        self, s: SegmentFeatures, r: Prediction | None, cut: bool, treads: Treads, stairwell: bool,
-        wall: bool = False,
+        self, r: Prediction | None, treads: Treads, stairwell: bool, wall: bool = False,
     ) -> tuple[SemanticClass | None, str | None]:
         """(label, why not) for one segment; see :meth:`_classify`."""
         if stairwell:
@@ -381,8 +360,8 @@ class Pipeline:
             return None, "no_classifier"
         if wall:  # the room's wall by its geometry: stairs only by its treads (not classified)
             return (SemanticClass.STAIRS, None) if treads.flight else (None, "wall")
-        if r is None:  # not classified: tall, cut by the image top, no flight nor first step
-            return None, "cut_by_image_top"
+        if r is None:  # a classifier that gave no answer for it
+            return None, "no_classifier"
         sure = r.prob >= self.prob_threshold
         if treads.flight and (r.label == SemanticClass.STAIRS or not sure):
             return SemanticClass.STAIRS, None
@@ -394,10 +373,15 @@ class Pipeline:
             # sure it is stairs and a first step is seen (a noisy sensor can blur the treads
             # above it: RealSense at 3 m, sigma 3.7 cm): stairs; a wall or a cupboard front
             # has no level surface one riser off the floor
-            return (SemanticClass.STAIRS, None) if treads.first_step else (None, "stairs_without_treads")
-        # weights with the other output say "other" for walls themselves: no cut-by-top rule
-        if cut and s.height_m >= STRUCTURE_MIN_HEIGHT_M and not getattr(self.classifier, "has_other", False):
-            return None, "cut_by_image_top"
+            if treads.first_step:
+                return SemanticClass.STAIRS, None
+            # not stairs by its geometry: the best other class given that (see _classify)
+            rest = {c: p for c, p in r.probs.items() if c != SemanticClass.STAIRS}
+            alt = max(rest, key=rest.__getitem__)
+            given = rest[alt] / max(1e-9, 1.0 - r.probs[SemanticClass.STAIRS])
+            if alt != SemanticClass.OTHER and given >= self.prob_threshold:
+                return SemanticClass(alt), None
+            return None, "stairs_without_treads"
         return SemanticClass(r.label), None
 
     def _scene_object(self, s: SegmentFeatures, lab: SegmentLabel) -> SceneObject:

@@ -195,12 +195,11 @@ def test_real_chair_segment(clf, real_depth_path):
 def test_real_frame_has_no_false_labels(clf, real_depth_path):
     """Besides the chair, the real frame holds a wall, curtains and floor clutter: none of
     them may be drawn as furniture (the shape-only model labelled three of them: a desk, a
-    sofa and stairs). The clutter-trained network alone leaves the wall and the floor
-    clutter below the threshold; the curtains it does not: put_in at p = 0.8505, just
-    above 0.85. They stay unlabelled only by the cut-by-the-image-top rule (a tall segment
-    reaching the top rows: pipeline.TOP_ROWS, STRUCTURE_MIN_HEIGHT_M)."""
+    sofa and stairs). The walls are found by their geometry (label_reason "wall"); the
+    curtains and the clutter stay below the threshold (measured: the curtains put_in at
+    0.836, the clutter <= 0.34), with no rule for tall segments cut by the image's top."""
     from semsynth.perception.camera import Camera
-    from semsynth.pipeline import STRUCTURE_MIN_HEIGHT_M, TOP_ROWS, Pipeline
+    from semsynth.pipeline import PROB_THRESHOLD, Pipeline
 
     res = Pipeline(camera=Camera.preset("kinect1")).run(real_depth_path)
     labelled = [s for s in res.scene["segments"] if s["label"] is not None]
@@ -210,21 +209,17 @@ def test_real_frame_has_no_false_labels(clf, real_depth_path):
     # the wall: rejected by the network itself when it was one segment with the curtains
     # (p = 0.33); segmented apart as the room's wall (perception.walls) the network calls it
     # stairs at p = 0.97 (measured), and the wall rule (and the missing treads) keep it off;
-    # walls and tall segments cut by the top without treads are not classified at all
+    # walls are not classified at all
     assert wall["height_m"] > 1.4 and wall["label"] is None
-    assert wall["label_reason"] in ("wall", "cut_by_image_top") or wall["prob"] < 0.85
+    assert wall["label_reason"] == "wall" or wall["prob"] < 0.85
     on_wall = {s["id"] for s in res.scene["segments"] if s["label_reason"] == "wall"}
-    # the network without the rule: what passes 0.85 besides the chair is only what the
-    # rule catches (measured: the curtains, put_in at 0.8505; the wall 0.33, clutter <= 0.52)
-    top = set(np.unique(res.segmentation.labels[:TOP_ROWS]).tolist())
+    assert on_wall  # the room's wall is found as one
+    # the network alone, besides the chair and the walls: nothing passes the threshold
     preds = clf.predict_batch([s.points for s in res.segments], frame="ground")
-    passed = [(s, p) for s, p in zip(res.segments, preds, strict=True) if p.prob >= 0.85]
-    others = [(s, p) for s, p in passed if s.id != labelled[0]["id"] and s.id not in on_wall]
-    # measured: none since the walls are segmented apart (the curtains put_in at 0.84),
-    # the curtains at 0.8505 before
-    assert len(others) <= 1, [(s.id, p.label, p.prob) for s, p in others]
-    for curtains, pred in others:
-        assert curtains.id in top and curtains.height_m >= STRUCTURE_MIN_HEIGHT_M and pred.prob < 0.86
+    passed = [(s.id, p.label, round(p.prob, 3)) for s, p in zip(res.segments, preds, strict=True)
+              if p.prob >= PROB_THRESHOLD and s.id != labelled[0]["id"] and s.id not in on_wall]
+    assert not passed, passed
+    assert all(s["label_reason"] != "cut_by_image_top" for s in res.scene["segments"])
 
 
 def test_cli_classify(tmp_path, capsys, held_out_whole):

@@ -222,13 +222,15 @@ def test_real_chair_is_labelled_sit_above_the_threshold(semantic, real_depth_pat
     result = semantic.run(real_depth_path)
     chair = _chair(result)
     assert chair["label"] == "sit" and chair["prob"] > 0.85 and chair["fine_label"] in ("chair", "stool")
-    # the wall and curtains go on above the view: no furniture label drawn, and with no
-    # treads there the network is not even asked (Pipeline._classify): raw_label null
+    # the wall and curtains go on above the view: no furniture label drawn; the walls
+    # (perception.walls) are not even sent to the network (Pipeline._classify): raw_label null
     top = set(np.unique(result.segmentation.labels[:3]).tolist())
-    walls = [s for s in result.scene["segments"] if s["id"] in top and s["height_m"] >= 1.4]
-    assert walls and all(s["label"] is None and s["treads"] == 0 for s in walls)
-    assert all(s["fine_label"] is None and s["label_reason"] in ("wall", "cut_by_image_top") for s in walls)
-    assert {s["label_reason"] for s in walls} == {"wall", "cut_by_image_top"}
+    tall = [s for s in result.scene["segments"] if s["id"] in top and s["height_m"] >= 1.4]
+    assert tall and all(s["label"] is None and s["treads"] == 0 for s in tall)
+    walls = [s for s in tall if s["label_reason"] == "wall"]
+    assert walls and all(s["raw_label"] is None and s["fine_label"] is None for s in walls)
+    # the rest (curtains) classified and below the threshold (measured: put_in at 0.836)
+    assert all(s["label_reason"] == "below_threshold" and s["prob"] < 0.85 for s in tall if s not in walls)
     r, c = chair["pin"]
     pattern = semantic.label_set.label_for("sit").pattern
     window = result.pins[r - 2 : r + 3, c - 2 : c + 3]
@@ -254,3 +256,32 @@ def test_demo_scene_shows_its_classes_and_their_labels(semantic):
 def test_the_default_classifier_is_loaded_once():
     """synthesize() builds a Pipeline per call; the shipped weights must not be read each time."""
     assert Pipeline().classifier is Pipeline(camera="kinect2").classifier
+
+
+def _prediction(probs: dict):
+    from semsynth.classes import SemanticClass
+    from semsynth.learning.classify import Prediction
+
+    probs = {SemanticClass(k): float(v) for k, v in probs.items()}
+    best = max(probs, key=probs.__getitem__)
+    return Prediction(best, None, probs[best], None, probs)
+
+
+def test_stairs_without_treads_fall_back_to_the_best_other_class():
+    """A stairs answer the treads contradict is read as p(c) / (1 - p(stairs)) (Pipeline._classify)."""
+    from semsynth.perception.stairs import Treads
+
+    pipe = Pipeline(camera=Camera.preset("kinect1"), prob_threshold=0.85)  # the shipped network
+    no_step, step = Treads(), Treads(first_step=True)
+    # 0.045 of the 0.05 left is sit: 0.9 given "not stairs"
+    sofa = _prediction({"stairs": 0.95, "sit": 0.045, "put_on": 0.005, "put_in": 0.0, "bathtub": 0.0, "toilet": 0.0})
+    assert pipe._verdict(sofa, no_step, stairwell=False) == ("sit", None)
+    assert pipe._verdict(sofa, step, stairwell=False) == ("stairs", None)  # a first step: stairs
+    # the rest split: nothing is sure once stairs is ruled out
+    split = _prediction({"stairs": 0.9, "sit": 0.05, "put_on": 0.05, "put_in": 0.0, "bathtub": 0.0, "toilet": 0.0})
+    assert pipe._verdict(split, no_step, stairwell=False) == (None, "stairs_without_treads")
+    # on a wall the fallback does not apply (the wall rule comes first)
+    assert pipe._verdict(sofa, no_step, stairwell=False, wall=True) == (None, "wall")
+    # an unsure stairs answer stays below the threshold
+    unsure = _prediction({"stairs": 0.6, "sit": 0.4, "put_on": 0.0, "put_in": 0.0, "bathtub": 0.0, "toilet": 0.0})
+    assert pipe._verdict(unsure, no_step, stairwell=False) == (None, "below_threshold")

@@ -116,9 +116,8 @@ def test_every_unlabelled_segment_says_why(real_depth_path, tmp_path):
                 assert s["label_reason"] is None
             if classifier is None:
                 assert s["label_reason"] == "no_classifier" and s["raw_label"] is None
-            elif s["label_reason"] in ("wall", "cut_by_image_top") or s["label"] == "stairs_down" and s["treads"]:
-                # walls, stairwells and tall segments cut by the top without treads are not
-                # classified (Pipeline._classify)
+            elif s["label_reason"] == "wall" or s["label"] == "stairs_down" and s["treads"]:
+                # walls and stairwells are not classified (Pipeline._classify)
                 assert s["raw_label"] is None and s["prob"] is None
             else:
                 assert s["raw_label"] is not None and 0 <= s["prob"] <= 1

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 # Points this high above the floor are structure or tall furniture: above every table,
-# chair, sofa, bed and dresser of the shape generators (1.4 m: pipeline.STRUCTURE_MIN_HEIGHT_M)
+# chair, sofa, bed and dresser of the shape generators (1.4 m, Neufert ranges)
 # plus a margin.
 MIN_WALL_Y_M = 1.5
 # RANSAC inlier distance in top view (m): 3 cm, about two Kinect v1 sigmas at 3 m (assumed).

@@ -47,7 +47,6 @@ from semsynth.perception.segment import segment
 from semsynth.perception.walls import wall_mask
 from semsynth.pipeline import (
     DROP_BELOW_M,
-    TOP_ROWS,
     Pipeline,
     SegmentLabel,
     SynthesisResult,
@@ -273,9 +272,7 @@ class StreamProcessor:
         due = due[: self.p.max_classify]
         if not due:
             return
-        top = segmentation.labels[:TOP_ROWS]
-        cut = set(np.unique(top[top >= 0]).tolist())
-        preds = pipe._classify([segments[tr.segment_index] for tr in due], cut, stairwells, walls)
+        preds = pipe._classify([segments[tr.segment_index] for tr in due], stairwells, walls)
         for tr, pr in zip(due, preds, strict=True):
             tr.evidence.add(None if pr.label is None else str(pr.label),
                             None if pr.prediction is None else float(pr.prediction.prob))
