@@ -27,7 +27,13 @@ from semsynth.perception.features import FeatureThresholds, SegmentFeatures, com
 from semsynth.perception.ground import DCGDParams, GroundResult, RansacParams, detect_ground
 from semsynth.perception.merge import merge_pieces
 from semsynth.perception.segment import Segmentation, SegmentParams, segment
-from semsynth.perception.stairs import LEVEL_BAND_M, Treads, find_treads, level_mask
+from semsynth.perception.stairs import (
+    LEVEL_BAND_M,
+    Treads,
+    find_treads,
+    flight_footprint,
+    level_mask,
+)
 from semsynth.perception.walls import wall_mask
 from semsynth.tactile.device import DeviceSpec, load_device
 from semsynth.tactile.labels import LabelSet, load_label_set
@@ -527,21 +533,17 @@ def _add_stairwells(
         x0, y0, w, h = (int(v) for v in stats[k, :4])
         crop = np.s_[y0 : y0 + h, x0 : x0 + w]
         level = level_mask(points_g[crop]) & pix[crop]
-        treads = find_treads(points_g[crop][level], below_floor=True)
+        tp = points_g[crop][level]
+        treads = find_treads(tp, below_floor=True)
         if not treads.flight:
             continue
-        # the flight is the hole's part over its treads (top-view box of the tread points),
-        # no deeper than its lowest tread: not the pit's far walls nor a landing beyond
-        tp = points_g[crop][level]
-        on = np.zeros(len(tp), dtype=bool)
-        for v in treads.levels_m:
-            on |= np.abs(tp[:, 1] - v) <= LEVEL_BAND_M
-        (x0, z0), (x1, z1) = tp[on][:, [0, 2]].min(axis=0), tp[on][:, [0, 2]].max(axis=0)
-        # the stairwell's side walls stand at the treads' ends: keep 5 cm off them
-        x0, x1 = (x0 + STAIRWELL_WALL_M, x1 - STAIRWELL_WALL_M) if x1 - x0 > 4 * STAIRWELL_WALL_M else (x0, x1)
+        # the flight is the hole's part over its treads (their top view: from the top tread's
+        # near edge to one run past the bottom one's, 5 cm off the side walls), no deeper than
+        # its lowest tread: not the pit's far walls nor a landing beyond (flight_footprint)
+        foot = flight_footprint(tp, treads, wall_m=STAIRWELL_WALL_M)
         g = points_g
         with np.errstate(invalid="ignore"):
-            pix &= (g[..., 0] >= x0) & (g[..., 0] <= x1) & (g[..., 2] >= z0) & (g[..., 2] <= z1)
+            pix &= foot.contains(g)
             pix &= g[..., 1] >= min(treads.levels_m) - LEVEL_BAND_M
         if not found:
             labels = labels.copy()

@@ -52,9 +52,36 @@ MIN_STAIRWELL_WIDTH_M = 0.6
 # sides (4 rows up AND 4 down, as it was) found 0-1 % of the tread pixels level on 6 of the
 # 20 stairwells of rendered rooms 910000-910059 and 920000-920059 (all sensors), and those
 # flights were lost. Measured there: one side at 4 rows finds 15 of the 20 flights (in all
-# hole pixels), at 3 rows 17, against 11 for both sides at 4.
-LEVEL_STEP_PX = 3
+# hole pixels), at 3 rows 17, against 11 for both sides at 4. Since the cloud is smoothed
+# first (LEVEL_SMOOTH_PX), 2 rows: see there.
+LEVEL_STEP_PX = 2
 MAX_TILT = 0.35
+# The stairwells these numbers were measured on: the 37 in view (listed by the benchmark)
+# in the stairs_down rooms of benchmarks/real_frames.py's rendered_rooms, seeds 920000,
+# 940000, 950000 and 960000 (60 rooms each; all three sensor models); "flights" counts
+# find_treads on each frame's level hole points.
+# level_mask also asks for a level surface along the image's row, towards the point
+# LEVEL_ROW_STEP_PX columns to its left or the one as far to its right. A pit's side walls
+# pass the column test (seen at a grazing angle, the image column runs along the wall at a
+# slope of cot(pitch) ~ 1.7 and the sensor noise, along the ray, adds run but little rise):
+# 32 % of the side- and far-wall pixels there were "level", as many at each height as a
+# tread strip holds, and buried the lower treads. Along a row a side wall falls as steeply
+# as the ray (0.6-1.0 per metre at 30-45 degrees down) while a tread stays level over a
+# flight's width (0.8-1.4 m, ~100+ columns). With the row test at 6, 10 and 16 columns the
+# walls' level share fell to 7, 8 and 8 %, the treads kept 62, 65 and 66 % (68 % without),
+# the flights 26 each (25 without).
+LEVEL_ROW_STEP_PX = 10
+# Both tests run on the cloud smoothed along the image's rows (a NaN-aware box mean of
+# LEVEL_SMOOTH_PX columns): a tread's edges run along the rows (a flight facing the camera,
+# roll within a few degrees), so the mean does not mix treads, and it cuts the axial noise
+# that makes a far wall at 4 m (Kinect v1 sigma ~ 2 cm) or any wall under the RealSense
+# model look level. On the smoothed cloud the column test looks LEVEL_STEP_PX = 2 rows
+# away: the thin strips a stairwell shows from a few metres keep more treads. Measured
+# there (row test at 10): smoothing over 5, 7, 9 and 13 columns with a column step of 2
+# rows found 30, 29, 30 and 30 flights (treads 76-79 % level, walls 2-5 %); 9 columns at
+# a step of 3 rows 26 (76 %, 1 %) and at 1 row 28 (73 %, 8 %); no smoothing at 2 rows 26
+# (61 %, 11 %).
+LEVEL_SMOOTH_PX = 9
 
 
 @dataclass(frozen=True)
@@ -131,25 +158,65 @@ def tread_levels(y: np.ndarray) -> list[float]:
     return merged
 
 
-def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float = MAX_TILT) -> np.ndarray:
+def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float = MAX_TILT,
+               row_step: int | None = LEVEL_ROW_STEP_PX, smooth: int | None = LEVEL_SMOOTH_PX) -> np.ndarray:
     """(H, W) bool over an organised ground-frame cloud (H, W, 3): the surface is level there.
 
     The tilt is measured from a point to the one ``step`` rows above it and to the one
     ``step`` rows below it (along the image's vertical, where a wall's height changes
     fastest): rise over horizontal run under ``max_tilt`` on either side. A stairwell's
-    treads pass, its risers and the pit's walls do not.
+    treads pass, its risers and far wall do not. ``row_step``: the same test along the row,
+    ``row_step`` columns to the left or right, must pass too: a pit's side walls, seen at a
+    grazing angle, pass the column test but fall along the row as steeply as the ray does
+    (see LEVEL_ROW_STEP_PX); None skips it. ``smooth``: both on the cloud averaged over this
+    many columns of each row (LEVEL_SMOOTH_PX; None: the raw cloud).
     """
+    if smooth is not None and smooth > 1:
+        points_g = smooth_rows(points_g, smooth)
+    out = _level_towards(points_g, step, max_tilt, axis=0)
+    if row_step is not None:
+        out &= _level_towards(points_g, row_step, max_tilt, axis=1)
+    return out
+
+
+def smooth_rows(points: np.ndarray, width: int) -> np.ndarray:
+    """(H, W, 3) float32: each point the mean of the finite ones within ``width`` columns of
+    it in its row; NaN where the point itself has none (no reading stays no reading)."""
+    fin = np.isfinite(points).all(axis=-1)
+    vals = np.where(fin[..., None], points, 0.0).astype(np.float64)
+    csum = np.zeros((points.shape[0], points.shape[1] + 1, 3))
+    np.cumsum(vals, axis=1, out=csum[:, 1:])
+    cnt = np.zeros((points.shape[0], points.shape[1] + 1))
+    np.cumsum(fin, axis=1, out=cnt[:, 1:])
+    cols = np.arange(points.shape[1])
+    lo = np.clip(cols - width // 2, 0, points.shape[1])
+    hi = np.clip(cols + width // 2 + 1, 0, points.shape[1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = ((csum[:, hi] - csum[:, lo]) / (cnt[:, hi] - cnt[:, lo])[..., None]).astype(np.float32)
+    out[~fin] = np.nan
+    return out
+
+
+def _level_towards(points_g: np.ndarray, step: int, max_tilt: float, axis: int) -> np.ndarray:
+    """Level towards the point ``step`` pixels away along ``axis`` (0: rows, 1: columns), on either side."""
     out = np.zeros(points_g.shape[:2], dtype=bool)
-    if points_g.shape[0] <= step:
+    if points_g.shape[axis] <= step:
         return out
-    a, b = points_g[:-step], points_g[step:]
+    if axis == 0:
+        a, b = points_g[:-step], points_g[step:]
+    else:
+        a, b = points_g[:, :-step], points_g[:, step:]
     rise = np.abs(a[..., 1] - b[..., 1])
     run = np.hypot(a[..., 0] - b[..., 0], a[..., 2] - b[..., 2])
     with np.errstate(invalid="ignore"):
         ok = rise <= max_tilt * run
-    # level towards the pixel above or the one below: either side will do (see LEVEL_STEP_PX)
-    out[:-step] |= ok
-    out[step:] |= ok
+    # level towards the pixel on one side or the other: either will do (see LEVEL_STEP_PX)
+    if axis == 0:
+        out[:-step] |= ok
+        out[step:] |= ok
+    else:
+        out[:, :-step] |= ok
+        out[:, step:] |= ok
     return out
 
 
@@ -230,3 +297,83 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
             return Treads(tuple(best), tuple(centres), why=f"stairwell {width:.2f} m wide", riser_m=riser,
                           first_step=first)
     return Treads(tuple(best), tuple(centres), flight=True, why="flight", riser_m=riser, first_step=first)
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """A flight's top view: ``along`` its run (unit vector ``u`` in x, z) and ``across`` it."""
+
+    u: tuple[float, float]
+    along: tuple[float, float]
+    across: tuple[float, float]
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Bool over points (..., 3): their top view lies inside the footprint (NaN: outside)."""
+        u = np.asarray(self.u)
+        a = points[..., 0] * u[0] + points[..., 2] * u[1]
+        c = points[..., 2] * u[0] - points[..., 0] * u[1]
+        with np.errstate(invalid="ignore"):
+            return (a >= self.along[0]) & (a <= self.along[1]) & (c >= self.across[0]) & (c <= self.across[1])
+
+
+def run_direction(xz: np.ndarray) -> np.ndarray:
+    """Unit (x, z) along a flight's run from one tread's top-view points ``xz`` (N, 2): across
+    the tread's long side (its first principal axis), pointing away from the camera. Not
+    from tread centre to tread centre: a tread the view cuts at one end (a side wall's
+    shadow, the image's edge) moves its centre sideways, and a side wall then falls inside
+    the footprint (rendered room 940016, Kinect v1: half the stairs segment on the wall).
+    A tread seen about as deep as wide gives no axis: then straight away from the camera."""
+    c = xz.mean(axis=0)
+    away = c / max(float(np.linalg.norm(c)), 1e-9)
+    if len(xz) < 3:
+        return away
+    w, v = np.linalg.eigh(np.cov((xz - c).T))
+    if w[1] < 4 * w[0]:  # the long side under twice the short one
+        return away
+    u = np.array([-v[1, 1], v[0, 1]])
+    return u if u @ away >= 0 else -u
+
+
+def _tread_core(xz: np.ndarray) -> np.ndarray:
+    """A tread's top-view points without the strays at its height (a wall's or a flying
+    point metres off: 2-5 % of the band on the RealSense stairwell of rendered room 920010,
+    enough to turn its principal axis): those within half a run (RUN_M[1] / 2) of the
+    points' median distance from the camera. A tread is seen at most a run deep."""
+    d = np.hypot(xz[:, 0], xz[:, 1])
+    keep = np.abs(d - np.median(d)) <= RUN_M[1] / 2
+    return xz[keep] if keep.sum() >= 3 else xz
+
+
+def _along_across(xz: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return xz @ u, xz @ np.array([-u[1], u[0]])
+
+
+def flight_footprint(points: np.ndarray, treads: Treads, wall_m: float = 0.0) -> Footprint:
+    """The top view of a stairwell's treads in ``points`` (N, 3; the level points it was found in).
+
+    Along the run it starts at the top tread's near edge and ends one run past the bottom
+    tread's near edge: the bottom "tread" is often the landing or the lower floor (its
+    centre 0.67 m on from the last step's, rendered stairwell 604), and the pit's far wall
+    stands beyond it (as a stairs segment, rendered rooms 920052 and 950016, seeds as in
+    LEVEL_ROW_STEP_PX, held 0.56-0.78 of it). Percentiles (2-98), not extremes: a few wall
+    or flying points at a tread's height lie metres off. ``wall_m`` is kept off either
+    side (the side walls stand at the treads' ends).
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    levels = sorted(treads.levels_m, reverse=True)  # top tread first
+    on = [pts[np.abs(pts[:, 1] - v) <= LEVEL_BAND_M][:, [0, 2]] for v in levels]
+    on = [_tread_core(xz) for xz in on if len(xz)]
+    u = run_direction(on[0])  # the top tread: the one best seen (the bottom one is often a landing)
+    along = [_along_across(xz, u)[0] for xz in on]
+    near = [float(np.percentile(a, 10)) for a in along]
+    lo = min(float(np.percentile(a, 2)) for a in along)
+    hi = max(float(np.percentile(a, 98)) for a in along)
+    if len(near) > 1:
+        run = float(np.median(np.diff(near)))
+        hi = min(hi, near[-1] + max(run, RUN_M[0]))
+    across = _along_across(np.concatenate(on), u)[1]
+    c0, c1 = float(np.percentile(across, 2)), float(np.percentile(across, 98))
+    if c1 - c0 > 4 * wall_m:
+        c0, c1 = c0 + wall_m, c1 - wall_m
+    return Footprint((float(u[0]), float(u[1])), (lo, hi), (c0, c1))
