@@ -266,19 +266,27 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     # each tread's near edge (10th percentile of its points' distance from the camera in top
     # view) lies one run beyond the last one's (stairs go away from a camera at their foot, a
     # stairwell's deeper treads lie farther from one at its top), or its centre does
-    centres, edges = [], []
+    centres, edges, middles = [], [], []
     for v in best:
         sel = np.abs(y - v) <= LEVEL_BAND_M
         xz = pts[sel][:, [0, 2]]
         centres.append(tuple(float(c) for c in xz.mean(axis=0)))
-        edges.append(float(np.percentile(np.hypot(xz[:, 0], xz[:, 1]), 10)))
+        dist = np.hypot(xz[:, 0], xz[:, 1])
+        edges.append(float(np.percentile(dist, 10)))
+        middles.append(float(np.median(dist)))
     # a turning flight (L-shaped, winders) runs across the view: then its treads' centres
     # move on while their near edges do not; either shift counts. Also for the upper bound:
     # a flight's last tread runs out onto a landing or the floor below, whose centre lies far
     # beyond (rendered stairwell 604, Kinect v2: centres 0.67 m on, near edges 0.25 m)
+    # Or the shift of their median distance: a handrail or a stringer at a tread's height
+    # lies over the treads below it, and pulls that tread's near edge and centre back
+    # towards the camera (rendered room 950044, Kinect v1: eight treads 0.17 m apart, the
+    # upper ones' near edges 0.01-0.07 m apart); the median holds while strays are few.
     edge_shift = np.abs(np.diff(edges))
     centre_shift = np.linalg.norm(np.diff(np.asarray(centres), axis=0), axis=1)
-    lo_run, hi_run = np.maximum(edge_shift, centre_shift), np.minimum(edge_shift, centre_shift)
+    middle_shift = np.abs(np.diff(middles))
+    lo_run = np.maximum(np.maximum(edge_shift, centre_shift), middle_shift)
+    hi_run = np.minimum(edge_shift, centre_shift)
     if lo_run.min() < RUN_M[0] or hi_run.max() > RUN_M[1]:
         return Treads(tuple(best), tuple(centres),
                       why=f"treads {lo_run.min():.2f}-{hi_run.max():.2f} m apart along the view", riser_m=riser,
