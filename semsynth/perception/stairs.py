@@ -56,7 +56,7 @@ MIN_STAIRWELL_WIDTH_M = 0.6
 # first (LEVEL_SMOOTH_PX), 2 rows: see there.
 LEVEL_STEP_PX = 2
 MAX_TILT = 0.35
-# The stairwells these numbers were measured on: the 37 in view (listed by the benchmark)
+# The stairwells these numbers were measured on: the 38 in view (listed by the benchmark)
 # in the stairs_down rooms of benchmarks/real_frames.py's rendered_rooms, seeds 920000,
 # 940000, 950000 and 960000 (60 rooms each; all three sensor models); "flights" counts
 # find_treads on each frame's level hole points.
@@ -71,17 +71,22 @@ MAX_TILT = 0.35
 # walls' level share fell to 7, 8 and 8 %, the treads kept 62, 65 and 66 % (68 % without),
 # the flights 26 each (25 without).
 LEVEL_ROW_STEP_PX = 10
-# Both tests run on the cloud smoothed along the image's rows (a NaN-aware box mean of
-# LEVEL_SMOOTH_PX columns): a tread's edges run along the rows (a flight facing the camera,
-# roll within a few degrees), so the mean does not mix treads, and it cuts the axial noise
-# that makes a far wall at 4 m (Kinect v1 sigma ~ 2 cm) or any wall under the RealSense
-# model look level. On the smoothed cloud the column test looks LEVEL_STEP_PX = 2 rows
-# away: the thin strips a stairwell shows from a few metres keep more treads. Measured
-# there (row test at 10): smoothing over 5, 7, 9 and 13 columns with a column step of 2
-# rows found 30, 29, 30 and 30 flights (treads 76-79 % level, walls 2-5 %); 9 columns at
-# a step of 3 rows 26 (76 %, 1 %) and at 1 row 28 (73 %, 8 %); no smoothing at 2 rows 26
-# (61 %, 11 %).
+# Both tests run on the cloud smoothed along the image's rows (smooth_rows: the mean over
+# LEVEL_SMOOTH_PX columns of the points within SMOOTH_BAND_M of the point's height): a
+# tread's edges run along the rows (a flight facing the camera, roll within a few degrees),
+# so the mean does not mix treads, and it cuts the axial noise that makes a far wall at 4 m
+# (Kinect v1 sigma ~ 2 cm) or any wall under the RealSense model look level. On the
+# smoothed cloud the column test looks LEVEL_STEP_PX = 2 rows away: the thin strips a
+# stairwell shows from a few metres keep more treads. Measured there (row test at 10):
+# smoothing over 5, 9 and 13 columns with a column step of 2 rows found 29, 30 and 31
+# flights (treads 78, 81 and 83 % level, walls 6, 4 and 4 %); 9 columns at a step of 3
+# rows 30 (79 %, 3 %), at 1 row 28 (75 %, 9 %); no smoothing at 2 rows 26 (61 %, 11 %).
 LEVEL_SMOOTH_PX = 9
+# The band keeps flying pixels out of the mean (Kinect v2: half the pixels at a tread's
+# nose mix it with the tread below, up to a riser, 0.10-0.23 m, off). End to end (the
+# pipeline's stairs_down labels on the same 38 flights): a plain mean 30, a band of
+# 3 cm 30 (the RealSense model's noise, sigma 1-3 cm, then leaves too few neighbours), 5 cm 31.
+SMOOTH_BAND_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -179,21 +184,27 @@ def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float 
     return out
 
 
-def smooth_rows(points: np.ndarray, width: int) -> np.ndarray:
-    """(H, W, 3) float32: each point the mean of the finite ones within ``width`` columns of
-    it in its row; NaN where the point itself has none (no reading stays no reading)."""
-    fin = np.isfinite(points).all(axis=-1)
-    vals = np.where(fin[..., None], points, 0.0).astype(np.float64)
-    csum = np.zeros((points.shape[0], points.shape[1] + 1, 3))
-    np.cumsum(vals, axis=1, out=csum[:, 1:])
-    cnt = np.zeros((points.shape[0], points.shape[1] + 1))
-    np.cumsum(fin, axis=1, out=cnt[:, 1:])
-    cols = np.arange(points.shape[1])
-    lo = np.clip(cols - width // 2, 0, points.shape[1])
-    hi = np.clip(cols + width // 2 + 1, 0, points.shape[1])
+def smooth_rows(points: np.ndarray, width: int, band: float = SMOOTH_BAND_M) -> np.ndarray:
+    """(H, W, 3) float32: each point the mean of the points within ``width`` columns of it in
+    its row whose height lies within ``band`` of its own: one surface's, not a flying
+    pixel's (a plain mean over the row carried them into the three-row treads of rendered
+    room 960004, Kinect v2, and lost its flight; see SMOOTH_BAND_M). NaN where the point
+    itself has none (no reading stays no reading)."""
+    finite = np.isfinite(points).all(axis=-1)
+    pts = np.where(finite[..., None], points, np.float32(0.0)).astype(np.float32)
+    y = np.where(finite, pts[..., 1], np.float32(np.inf))  # no reading: never within the band
+    total = np.zeros(points.shape, dtype=np.float32)
+    count = np.zeros(points.shape[:2], dtype=np.float32)
+    w = points.shape[1]
+    for k in range(-(width // 2), width // 2 + 1):
+        lo, hi = max(0, -k), min(w, w - k)  # columns c whose neighbour c + k exists
+        with np.errstate(invalid="ignore"):
+            ok = (np.abs(y[:, lo + k : hi + k] - y[:, lo:hi]) <= band).astype(np.float32)
+        total[:, lo:hi] += pts[:, lo + k : hi + k] * ok[..., None]
+        count[:, lo:hi] += ok
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = ((csum[:, hi] - csum[:, lo]) / (cnt[:, hi] - cnt[:, lo])[..., None]).astype(np.float32)
-    out[~fin] = np.nan
+        out = total / count[..., None]
+    out[~finite] = np.nan
     return out
 
 
