@@ -318,6 +318,16 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     return Treads(tuple(best), tuple(centres), flight=True, why="flight", riser_m=riser, first_step=first)
 
 
+# A stairwell's lowest level is its landing (or the lower floor) when it is seen this many
+# times deeper along the run (10th-90th percentile) than the median of the treads above
+# it. Measured on the 32 flights find_treads finds among the 38 stairwells of
+# LEVEL_ROW_STEP_PX and on 21 test stairwells (make_scene(3..11, "stairs_down") under the
+# three sensor models): a lowest tread showed at most 2.0 x the median (46 flights), the
+# landings seen deep (0.28-0.46 m) 4.5-11 x (7); landings that range or the far wall cut
+# to a 0.05-0.06 m strip count as a tread.
+LANDING_DEPTH = 3.0
+
+
 @dataclass(frozen=True)
 class Footprint:
     """A flight's top view: ``along`` its run (unit vector ``u`` in x, z) and ``across`` it."""
@@ -370,13 +380,15 @@ def _along_across(xz: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray
 def flight_footprint(points: np.ndarray, treads: Treads, wall_m: float = 0.0) -> Footprint:
     """The top view of a stairwell's treads in ``points`` (N, 3; the level points it was found in).
 
-    Along the run it starts at the top tread's near edge and ends one run past the bottom
-    tread's near edge: the bottom "tread" is often the landing or the lower floor (its
-    centre 0.67 m on from the last step's, rendered stairwell 604), and the pit's far wall
-    stands beyond it (as a stairs segment, rendered rooms 920052 and 950016, seeds as in
-    LEVEL_ROW_STEP_PX, held 0.56-0.78 of it). Percentiles (2-98), not extremes: a few wall
-    or flying points at a tread's height lie metres off. ``wall_m`` is kept off either
-    side (the side walls stand at the treads' ends).
+    Along the run it starts at the top tread's near edge and ends at the far edge of the
+    lowest tread seen (seen from above, a tread shows its far part: the nose above hides the
+    rest), or at the near edge of the lowest level when that is a landing or the lower floor
+    (LANDING_DEPTH), not one more tread. The pit's far wall and the lower floor stand beyond:
+    taken into the segment they made 0.56-0.78 of it (rendered rooms 920052 and 950016,
+    seeds as in LEVEL_ROW_STEP_PX) and 0.67 of it (a test stairwell, make_scene(11,
+    "stairs_down") under Kinect v1), and the flight's segment was not on the flight.
+    Percentiles (2-98), not extremes: a few wall or flying points at a tread's height lie
+    metres off. ``wall_m`` is kept off either side (the side walls stand at the treads' ends).
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]
@@ -385,12 +397,13 @@ def flight_footprint(points: np.ndarray, treads: Treads, wall_m: float = 0.0) ->
     on = [_tread_core(xz) for xz in on if len(xz)]
     u = run_direction(on[0])  # the top tread: the one best seen (the bottom one is often a landing)
     along = [_along_across(xz, u)[0] for xz in on]
-    near = [float(np.percentile(a, 10)) for a in along]
     lo = min(float(np.percentile(a, 2)) for a in along)
-    hi = max(float(np.percentile(a, 98)) for a in along)
-    if len(near) > 1:
-        run = float(np.median(np.diff(near)))
-        hi = min(hi, near[-1] + max(run, RUN_M[0]))
+    seen = [float(np.percentile(a, 90) - np.percentile(a, 10)) for a in along]
+    if len(along) > 1 and seen[-1] > LANDING_DEPTH * float(np.median(seen[:-1])):
+        hi = float(np.percentile(along[-1], 2))  # the landing starts where the flight ends
+    else:
+        hi = float(np.percentile(along[-1], 98))
+    hi = max(hi, max(float(np.percentile(a, 98)) for a in along[:-1]) if len(along) > 1 else hi)
     across = _along_across(np.concatenate(on), u)[1]
     c0, c1 = float(np.percentile(across, 2)), float(np.percentile(across, 98))
     if c1 - c0 > 4 * wall_m:
