@@ -1,0 +1,108 @@
+"""Stairs going down seen by each sensor model (#11): the stairwell's treads are found among its
+pit's walls, its segment lies on the flight (not on the far wall or the landing), and a flight
+up keeps its treads past its handrails."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from semsynth.learning import shapes
+from semsynth.perception.camera import Camera, Pose
+from semsynth.perception.stairs import find_treads, level_mask, smooth_rows
+from semsynth.pipeline import Pipeline
+from semsynth.sim import SENSORS, PlacedMesh, SceneSpec, make_scene, render
+from semsynth.sim import primitives as prim
+
+SENSOR_NAMES = ("kinect1", "kinect2", "realsense_d435")
+
+
+def _stairwell(seed: int, sensor: str):
+    spec = make_scene(seed, kind="stairs_down", n_objects=0)
+    cam = Camera.preset(sensor)
+    return spec, cam, render(spec, cam, spec.pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
+
+
+# Measured (make_scene(3 and 5, "stairs_down"), the scene's own pose): the share of the
+# treads' pixels level_mask calls level 0.92 / 0.86 (Kinect v1), 0.82 / 0.72 (Kinect v2),
+# 0.69 / 0.56 (RealSense), of the pit walls' 0.05 / 0.06, 0.06 / 0.04, 0.20 / 0.28. Before
+# the row test and the row smoothing the walls gave 0.43 / 0.40, 0.04 / 0.03, 0.57 / 0.54.
+WALLS_LEVEL_AT_MOST = {"kinect1": 0.15, "kinect2": 0.15, "realsense_d435": 0.40}
+
+
+@pytest.mark.parametrize("sensor", SENSOR_NAMES)
+@pytest.mark.parametrize("seed", [3, 5])
+def test_pit_walls_are_not_level_treads_are(seed, sensor):
+    spec, cam, frame = _stairwell(seed, sensor)
+    pts = spec.pose.to_ground(cam.backproject(frame.depth))
+    exact = spec.pose.to_ground(cam.backproject(frame.depth_exact))
+    seen = np.isfinite(pts[..., 1]) & frame.hole_mask
+    bottom = np.nanmin(np.where(frame.hole_mask, exact[..., 1], np.nan))
+    treads = seen & (frame.instance >= 0)
+    walls = seen & (frame.instance < 0) & (np.abs(exact[..., 1] - bottom) > 0.02)  # not the pit's floor
+    level = level_mask(pts)
+    assert (level & treads).sum() / treads.sum() >= 0.45
+    assert (level & walls).sum() / walls.sum() <= WALLS_LEVEL_AT_MOST[sensor]
+
+
+# Measured on make_scene(3 and 5, "stairs_down"): treads 6 / 6 (Kinect v1), 6 / 5 (Kinect
+# v2), 4 / 4 (RealSense), every pixel of the segment on the flight (1.00).
+@pytest.mark.parametrize("sensor", SENSOR_NAMES)
+@pytest.mark.parametrize("seed", [3, 5])
+def test_a_stairwell_is_one_stairs_down_segment_on_its_flight(seed, sensor):
+    spec, cam, frame = _stairwell(seed, sensor)
+    pipe = Pipeline(camera=cam, classifier=None)
+    res = pipe.run(frame.depth)
+    down = [s for s in res.scene["segments"] if s["label"] == "stairs_down"]
+    assert len(down) == 1 and down[0]["treads"] >= 3
+    flight = next(o.index for o in frame.objects if o.kind == "stairs_down")
+    inst = frame.instance[:: pipe.step, :: pipe.step]
+    assert (inst[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.9
+
+
+def test_the_landing_and_far_wall_stay_out_of_the_stairwell():
+    """make_scene(11, "stairs_down") under Kinect v1 sees four levels, the lowest its landing
+    (0.34 m of it, its treads 0.03-0.04 m): the segment holds 0.95 flight (0.33 when it
+    reached a run past the landing's near edge)."""
+    spec, cam, frame = _stairwell(11, "kinect1")
+    res = Pipeline(camera=cam, classifier=None).run(frame.depth)
+    down = [s for s in res.scene["segments"] if s["label"] == "stairs_down"]
+    assert len(down) == 1
+    flight = next(o.index for o in frame.objects if o.kind == "stairs_down")
+    assert (frame.instance[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.8
+
+
+def test_row_smoothing_leaves_flying_pixels_out():
+    """A tread's row at y = -0.36 m with every third pixel a flying one (mixed with the tread
+    below, 0.08 m lower) keeps its height; a pixel without a reading stays without one."""
+    row = np.zeros((1, 30, 3), dtype=np.float32)
+    row[0, :, 0] = np.linspace(-0.5, 0.5, 30)
+    row[0, :, 1] = -0.36
+    row[0, :, 2] = 2.0
+    row[0, ::3, 1] = -0.44
+    row[0, 7] = np.nan
+    out = smooth_rows(row, 9)
+    tread = np.ones(30, dtype=bool)
+    tread[::3] = False
+    tread[7] = False
+    np.testing.assert_allclose(out[0, tread, 1], -0.36, atol=1e-6)
+    np.testing.assert_allclose(out[0, ::3, 1], -0.44, atol=1e-6)
+    assert np.isnan(out[0, 7]).all()
+
+
+@pytest.mark.parametrize("seed", [3, 6, 9])
+def test_a_flight_with_handrails_has_its_treads(seed):
+    """A straight open flight with handrails both sides (the style rendered room 950044's
+    flight had) seen from 1.16 m, 15.9 degrees down: the rails at each tread's height lie
+    over the treads below it and pull its near edge back; the treads' median distance still
+    moves on a run a tread. (Of the shapes' seeds 0-15, 3 and 6 were refused by near edges
+    and centres alone.)"""
+    mesh = shapes.generate("stairs", np.random.default_rng(seed), "straight/open/both")
+    lo, hi = mesh.bounds
+    mesh.apply_translation((-(lo[0] + hi[0]) / 2.0, 0.0, 2.0 - lo[2]))
+    cam = Camera.preset("kinect1")
+    scene = SceneSpec(objects=[PlacedMesh(mesh, "stairs_up")], floor=prim.floor_with_hole((-10, 10, -2, 12), None))
+    frame = render(scene, cam, Pose(1.16, 15.9, 0.0), noise=True, seed=seed)
+    pts = frame.pose.to_ground(cam.backproject(frame.depth))
+    t = find_treads(pts[(frame.instance == 0) & np.isfinite(pts[..., 1])])
+    assert t.flight and t.direction == "up", t.why
