@@ -106,3 +106,20 @@ def test_a_flight_with_handrails_has_its_treads(seed):
     pts = frame.pose.to_ground(cam.backproject(frame.depth))
     t = find_treads(pts[(frame.instance == 0) & np.isfinite(pts[..., 1])])
     assert t.flight and t.direction == "up", t.why
+
+
+@pytest.mark.parametrize("first,second,flight", [(0.07, 0.18, False), (0.15, 0.30, True)])
+def test_a_first_step_lower_than_any_riser_is_no_flight(first, second, flight):
+    """Two level boards one run apart: 0.07 and 0.18 m up (a bookshelf's plinth and bottom
+    shelf made rendered room 970000's phantom flight) is no flight, a first riser of 0.07 m
+    being under any code's least (102 mm); 0.15 and 0.30 m is one."""
+    import trimesh
+
+    mesh = trimesh.util.concatenate([prim.box_between((-0.5, 0.0, 2.0), (0.5, first, 2.6)),
+                                     prim.box_between((-0.5, 0.0, 2.3), (0.5, second, 2.6))])
+    cam = Camera.preset("kinect1")
+    scene = SceneSpec(objects=[PlacedMesh(mesh, "stairs_up")], floor=prim.floor_with_hole((-10, 10, -2, 12), None))
+    frame = render(scene, cam, Pose(1.2, 15.0, 0.0), noise=True, seed=1)
+    pts = frame.pose.to_ground(cam.backproject(frame.depth))
+    t = find_treads(pts[(frame.instance == 0) & np.isfinite(pts[..., 1])])
+    assert t.flight == flight, t.why

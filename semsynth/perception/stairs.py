@@ -36,6 +36,12 @@ MIN_TREAD_POINTS = 40  # and at least this many points, and this share of the cl
 MIN_TREAD_SHARE = 0.015
 LEVEL_BAND_M = 0.03  # points within this of a tread's height belong to it
 MAX_FIRST_RISERS = 1.6  # see find_treads
+# ... and at least this far off it: IBC 1011.5.2's least riser (102 mm) less 2 cm for the
+# floor plane's and the level's error. Measured (dev rooms of rendered_rooms seeds 920000,
+# 940000-980000): the nearest treads of the 48 flights up found 0.145 m or more off the
+# floor, of the 43 stairwells 0.150 m or more below it; a bookshelf's plinth and bottom
+# shelf (0.07 and 0.18 m, rendered room 970000, Kinect v1) made the one phantom flight.
+MIN_FIRST_TREAD_M = 0.08
 MAX_POINTS = 8000  # find_treads looks at most at this many points of a cloud
 # A stairwell (below the floor) is at least this wide across its run on its widest tread
 # seen (5th-95th percentile of its points): IRC R311.7.1 asks 0.9 m (36 in); 0.6 m leaves
@@ -274,6 +280,9 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     if not 0.6 <= k <= MAX_FIRST_RISERS:
         return Treads(tuple(best), why=f"nearest tread {k:.2f} risers from the floor", riser_m=riser,
                       first_step=first)
+    if abs(best[-1] if below_floor else best[0]) < MIN_FIRST_TREAD_M:
+        return Treads(tuple(best), why=f"nearest tread {abs(best[-1] if below_floor else best[0]):.2f} m from the floor",
+                      riser_m=riser, first_step=first)
     # each tread's near edge (10th percentile of its points' distance from the camera in top
     # view) lies one run beyond the last one's (stairs go away from a camera at their foot, a
     # stairwell's deeper treads lie farther from one at its top), or its centre does
