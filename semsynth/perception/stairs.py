@@ -197,19 +197,23 @@ def smooth_rows(points: np.ndarray, width: int, band: float = SMOOTH_BAND_M) -> 
     room 960004, Kinect v2, and lost its flight; see SMOOTH_BAND_M). NaN where the point
     itself has none (no reading stays no reading)."""
     finite = np.isfinite(points).all(axis=-1)
-    pts = np.where(finite[..., None], points, np.float32(0.0)).astype(np.float32)
-    y = np.where(finite, pts[..., 1], np.float32(np.inf))  # no reading: never within the band
-    total = np.zeros(points.shape, dtype=np.float32)
-    count = np.zeros(points.shape[:2], dtype=np.float32)
+    # one contiguous (H, W) plane per coordinate, zero where there is no reading
+    planes = [np.where(finite, points[..., c], 0.0).astype(np.float32) for c in range(3)]
+    y = np.where(finite, planes[1], np.float32(np.inf))  # no reading: never within the band
+    totals = [p.copy() for p in planes]  # the point itself (offset 0)
+    count = finite.astype(np.float32)
     w = points.shape[1]
-    for k in range(-(width // 2), width // 2 + 1):
-        lo, hi = max(0, -k), min(w, w - k)  # columns c whose neighbour c + k exists
+    for k in range(1, min(width // 2, w - 1) + 1):
+        # columns c and c + k are each other's neighbours: one test for both directions
         with np.errstate(invalid="ignore"):
-            ok = (np.abs(y[:, lo + k : hi + k] - y[:, lo:hi]) <= band).astype(np.float32)
-        total[:, lo:hi] += pts[:, lo + k : hi + k] * ok[..., None]
-        count[:, lo:hi] += ok
+            ok = (np.abs(y[:, k:] - y[:, :-k]) <= band).astype(np.float32)
+        for total, plane in zip(totals, planes, strict=True):
+            total[:, :-k] += plane[:, k:] * ok
+            total[:, k:] += plane[:, :-k] * ok
+        count[:, :-k] += ok
+        count[:, k:] += ok
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = total / count[..., None]
+        out = np.stack([t / count for t in totals], axis=-1)
     out[~finite] = np.nan
     return out
 
