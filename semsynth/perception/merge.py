@@ -291,7 +291,8 @@ def merge_pieces(
                 # treads, that its footprint reaches, is the flight's upper part
                 join = _beyond(a, b) and _is_flight(a)
                 gap = 0.0 if join else np.inf
-            if not join and gap > TOUCH_M and a.min_y_m >= LIFT_M and _distance(ha, hb) <= FLIGHT_GAP_M:
+            if not join and gap > TOUCH_M and a.min_y_m >= LIFT_M and \
+                    (dist if dist is not None else _distance(ha, hb)) <= FLIGHT_GAP_M:
                 # or the flight is the smaller piece: its upper part, seen whole past the last
                 # riser the view shows, came out larger (rendered room 960056, RealSense: the
                 # flight's upper half labelled on its own, below the threshold)
