@@ -1,6 +1,7 @@
 """Labels a blind user can trust: the pipeline scored on real frames and held-out rendered rooms.
 
-    OMP_NUM_THREADS=1 python benchmarks/real_frames.py [--real DIR] [--rooms 30] [--markdown] [--json OUT]
+    OMP_NUM_THREADS=1 python benchmarks/real_frames.py [--real DIR] [--rooms 30] [--fusion on|off|FILE]
+        [--markdown] [--json OUT]
 
 Real frames: every folder of ``DIR`` (default ../shared/data/real) with depth.png,
 camera.yaml and frame.json; skipped with a message when the folder is absent. Scoring
@@ -163,23 +164,31 @@ def run_real(root: Path, pipe_kwargs: dict) -> list[FrameScore]:
 ROOM_SENSORS = ("kinect1", "kinect2", "realsense_d435")
 
 
-def rendered_rooms(n: int, seed0: int = 910_000):
-    """Held-out rendered rooms: (name, depth, RenderedFrame, scene spec), a third with stairs."""
+def rendered_rooms(n: int, seed0: int = 910_000, styles: str = "held_out"):
+    """Held-out rendered rooms: (name, depth, RenderedFrame, scene spec), a third with stairs.
+
+    ``styles``: the furniture style split (semsynth.sim.scene.STYLE_SPLITS); benchmarks/fusion_head.py
+    draws its training and validation scenes from the same generator in other splits and seeds."""
+    for i in range(n):
+        yield rendered_room(i, seed0, styles)
+
+
+def rendered_room(i: int, seed0: int = 910_000, styles: str = "held_out"):
+    """The i-th room of :func:`rendered_rooms`."""
     from semsynth.perception.camera import Camera, Pose
     from semsynth.sim import SENSORS, make_scene, render
 
     kinds = ("furniture", "furniture", "stairs_up", "furniture", "stairs_down", "furniture")
-    for i in range(n):
-        seed = seed0 + i
-        kind = kinds[i % len(kinds)]
-        sensor = ROOM_SENSORS[(i + i // len(kinds)) % len(ROOM_SENSORS)]  # every kind with every sensor
-        spec = make_scene(seed, kind=kind, furniture=True, styles="held_out")
-        rng = np.random.default_rng(seed)
-        base = spec.pose
-        pose = Pose(base.height_m + rng.uniform(-0.2, 0.2), base.pitch_deg + rng.uniform(-5, 5), rng.uniform(-3, 3))
-        cam = Camera.preset(sensor)
-        frame = render(spec, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
-        yield f"{kind}_{seed}_{sensor}", sensor, cam, frame, spec
+    seed = seed0 + i
+    kind = kinds[i % len(kinds)]
+    sensor = ROOM_SENSORS[(i + i // len(kinds)) % len(ROOM_SENSORS)]  # every kind with every sensor
+    spec = make_scene(seed, kind=kind, furniture=True, styles=styles)
+    rng = np.random.default_rng(seed)
+    base = spec.pose
+    pose = Pose(base.height_m + rng.uniform(-0.2, 0.2), base.pitch_deg + rng.uniform(-5, 5), rng.uniform(-3, 3))
+    cam = Camera.preset(sensor)
+    frame = render(spec, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
+    return f"{kind}_{seed}_{sensor}", sensor, cam, frame, spec
 
 
 def room_truth(spec, frame) -> tuple[list[dict], list[np.ndarray]]:
@@ -325,8 +334,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-merge", action="store_true", help="keep the segmentation's pieces (no whole-object merge)")
     ap.add_argument("--markdown", action="store_true", help="print Markdown tables")
     ap.add_argument("--json", type=Path, help="write the full results here")
+    ap.add_argument("--fusion", help="classifier's fusion head: 'on' (the shipped one), 'off', or a head file "
+                                     "(default: as load_default ships it)")
     args = ap.parse_args(argv)
     kw: dict = dict(classifier=None if args.no_classify else "default")
+    if args.fusion is not None and not args.no_classify:
+        from semsynth.learning.classify import load_default
+
+        choice = {"on": True, "off": False}.get(args.fusion, args.fusion)
+        kw["classifier"] = load_default(fusion=choice)
     if args.no_merge:
         kw["merge"] = False
     out = {}

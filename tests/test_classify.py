@@ -15,7 +15,7 @@ from semsynth.learning.shapes.views import partial_cloud, whole_cloud
 
 @pytest.fixture(scope="module")
 def clf():
-    return load_default()
+    return load_default(fusion=False)  # the network alone (tests/test_fusion.py: the head on top)
 
 
 @pytest.fixture(scope="module")

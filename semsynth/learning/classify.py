@@ -50,6 +50,7 @@ from semsynth.classes import (
     SemanticClass,
 )
 from semsynth.errors import InputError
+from semsynth.learning.fusion import FusionHead
 from semsynth.learning.pointnet import PointNet, fold_batchnorm, resample, size_features
 from semsynth.learning.shapes.views import ground_to_zup
 
@@ -58,6 +59,12 @@ DEFAULT_WEIGHTS = WEIGHTS_DIR / "pointnet_semsynth.pt"
 MIN_POINTS = 50  # issue #3: fewer points than this say nothing about a shape
 MAX_POINTS = 200_000  # issue #3: a whole 640 x 480 frame's worth of one segment, roughly
 DEFAULT_VIEWS = 2  # test-time views; measured here: see docs/MODEL_CARD.md
+FUSION_SUFFIX = ".fusion.json"  # the fusion head beside the weights (semsynth.learning.fusion)
+# load_default puts the shipped fusion head on the network: on both held-out rendered room
+# sets of benchmarks/real_frames.py it labels more objects right (60 -> 65 %, 48 -> 60 %) and
+# none wrong (0 / 1.4 % before), the real frames unchanged (26 % right, 7 % wrong); see
+# docs/MODEL_CARD.md, "Fusion head".
+DEFAULT_FUSION: bool = True
 
 __all__ = ["Classifier", "Prediction", "load_default", "load", "ground_to_zup", "check_points"]
 
@@ -100,7 +107,7 @@ class Classifier:
     """A trained PointNet (BN folded) plus its class lists and point count."""
 
     def __init__(self, model: PointNet, classes: Sequence[str], points: int, meta: dict | None = None,
-                 views: int = DEFAULT_VIEWS):
+                 views: int = DEFAULT_VIEWS, fusion: FusionHead | None = None):
         if int(views) < 1:
             raise InputError(f"views must be >= 1, got {views}")
         self.views = int(views)
@@ -112,14 +119,6 @@ class Classifier:
         if self.classes not in known:
             raise InputError(f"weights have unknown classes {self.classes}")
         self.fine = known[self.classes]
-        self.has_other = str(OTHER) in self.classes
-        self.semantic_classes = OUTPUT_SEMANTIC if self.has_other else NETWORK_CLASSES
-        # output -> semantic class (a fine class sums into its semantic class; other is other)
-        m = np.zeros((len(self.classes), len(self.semantic_classes)), np.float32)
-        for i, c in enumerate(self.classes):
-            sem = SEMANTIC_OF[FineClass(c)] if self.fine and c != OTHER else SemanticClass(c)
-            m[i, self.semantic_classes.index(sem)] = 1
-        self._to_semantic = m
         cal = self.meta.get("calibration") or {}
         # logits / temperature: fitted on held-out validation segments (1.0: uncalibrated)
         self.temperature = float(cal.get("temperature", 1.0))
@@ -132,6 +131,35 @@ class Classifier:
             a = 2 * np.pi * v / self.views
             c, s = np.cos(a), np.sin(a)
             self._turns.append(np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float32))
+        self.fusion: FusionHead | None = None
+        self.set_fusion(fusion)  # also sets has_other, semantic_classes and the output maps
+
+    def set_fusion(self, head: FusionHead | None) -> None:
+        """Put a second stage (:class:`semsynth.learning.fusion.FusionHead`) on top of the
+        network, or take it off (None). The head reads where a segment stands (its height
+        above the floor, its range from the camera), so it answers only clouds in the
+        pipeline's ground frame (``frame="ground"``: floor at y = 0, camera above x = z = 0),
+        with every semantic class and ``other``, and ``threshold`` becomes the one chosen for
+        it on validation; other clouds get the network's own answer."""
+        if head is not None:
+            head.check_network(self.classes)
+        self.fusion = head
+        cal = self.meta.get("calibration") or {}
+        net_other = str(OTHER) in self.classes
+        self.threshold = cal.get("threshold") if head is None else head.threshold
+        self.has_other = net_other or head is not None
+        # what ground-frame predictions answer (the pipeline's), and what the network alone does
+        self.semantic_classes = OUTPUT_SEMANTIC if self.has_other else NETWORK_CLASSES
+        self._net_semantic = OUTPUT_SEMANTIC if net_other else NETWORK_CLASSES
+        m = np.zeros((len(self.classes), len(self._net_semantic)), np.float32)
+        for i, c in enumerate(self.classes):
+            sem = SEMANTIC_OF[FineClass(c)] if self.fine and c != OTHER else SemanticClass(c)
+            m[i, self._net_semantic.index(sem)] = 1
+        self._to_semantic = m  # output -> semantic class (fine classes sum into theirs; other is other)
+        # fine outputs of each semantic class (the head picks the class, the network its fine class)
+        self._fine_of = {sem: np.array([self.fine and c != OTHER and SEMANTIC_OF[FineClass(c)] == sem
+                                        for c in self.classes[: len(FINE_CLASSES)]])
+                         for sem in OUTPUT_SEMANTIC}
 
     def _prepare(self, points, frame: str, source: str | None, normalise: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """(views, points, 3) normalised network inputs of one cloud, and its first
@@ -176,11 +204,38 @@ class Classifier:
             raise InputError("predict_batch takes a list of (N, 3) clouds; use predict for one cloud")
         if len(clouds) == 0:
             return []
+        prob, first, counts = self.network_outputs(clouds, frame)
+        fused = self.fusion is not None and frame == "ground"
+        if fused:  # the second stage: network probabilities + the segment's geometry
+            sems, names = self.fusion.predict_proba(prob, first, counts), OUTPUT_SEMANTIC
+        else:
+            sems, names = prob @ self._to_semantic, self._net_semantic
+        out = []
+        for p, sem in zip(prob, sems, strict=True):
+            si = int(sem.argmax())
+            label = names[si]
+            fine_label = fine_prob = None
+            if self.fine and label != OTHER:
+                fi = int(p[: len(FINE_CLASSES)].argmax())  # the best furniture class (other is last)
+                if fused:  # the head chose the semantic class: the network's best fine class in it
+                    fi = int(np.argmax(np.where(self._fine_of[label], p[: len(FINE_CLASSES)], -1.0)))
+                fine_label, fine_prob = FineClass(self.classes[fi]), float(p[fi])
+            out.append(Prediction(label, fine_label, float(sem[si]), fine_prob,
+                                  {c: float(v) for c, v in zip(names, sem, strict=True)}))
+        return out
+
+    def network_outputs(self, clouds: Sequence, frame: str = "zup") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The network's own view of several clouds: (M, n_out) output probabilities
+        (temperature applied, averaged over the views), (M, points, 3) each cloud's first
+        resample in metres, +z up (what the size and fusion features are measured on), and
+        (M,) each cloud's point count."""
         prepared = [self._prepare(c, frame, f"cloud {i}", normalise=False) for i, c in enumerate(clouds)]
+        counts = np.array([len(c) for c in clouds], np.int64)
         x = normalize_views(np.concatenate([p for p, _ in prepared]))
+        first = np.stack([s for _, s in prepared])
         size = None
         if self.model.n_size:  # one batched call: measured 3x cheaper than one per cloud
-            size = size_features(np.stack([s for _, s in prepared])).repeat_interleave(self.views, dim=0)
+            size = size_features(first).repeat_interleave(self.views, dim=0)
         # one pass for the whole batch. Passes of 2 clouds made the network 0.9 ms faster on
         # the real Kinect frame but the pipeline no faster: its other stages lost as much
         # (measured here with benchmarks/pipeline.py --only-real: transform +0.5-1 ms,
@@ -188,19 +243,7 @@ class Classifier:
         with torch.inference_mode():
             logits = self.model(torch.from_numpy(x), size)[0]
             prob = torch.softmax(logits / self.temperature, dim=1).numpy()
-        prob = prob.reshape(len(clouds), self.views, -1).mean(axis=1)
-        out = []
-        for p in prob:
-            sem = p @ self._to_semantic
-            si = int(sem.argmax())
-            label = self.semantic_classes[si]
-            fine_label = fine_prob = None
-            if self.fine and label != OTHER:
-                fi = int(p[: len(FINE_CLASSES)].argmax())  # the best furniture class (other is last)
-                fine_label, fine_prob = FineClass(self.classes[fi]), float(p[fi])
-            out.append(Prediction(label, fine_label, float(sem[si]), fine_prob,
-                                  {c: float(v) for c, v in zip(self.semantic_classes, sem, strict=True)}))
-        return out
+        return prob.reshape(len(clouds), self.views, -1).mean(axis=1), first, counts
 
 
 def normalize_views(views: np.ndarray) -> np.ndarray:
@@ -213,9 +256,13 @@ def normalize_views(views: np.ndarray) -> np.ndarray:
     return p / np.maximum(r, np.float32(1e-6))[:, None, None]
 
 
-def load(path: str | Path, views: int = DEFAULT_VIEWS) -> Classifier:
+def load(path: str | Path, views: int = DEFAULT_VIEWS, fusion: bool | str | Path | None = None) -> Classifier:
     """A classifier from a weights file written by :func:`export_weights` or a training
-    checkpoint (best.pt / last.pt of ``semsynth train``)."""
+    checkpoint (best.pt / last.pt of ``semsynth train``).
+
+    ``fusion``: a second stage (:mod:`semsynth.learning.fusion`) on top of the network:
+    a head file, True for the one beside the weights (``NAME.fusion.json``), None or
+    False for the network alone."""
     path = Path(path)
     try:
         ck = torch.load(path, map_location="cpu", weights_only=True)
@@ -227,12 +274,19 @@ def load(path: str | Path, views: int = DEFAULT_VIEWS) -> Classifier:
     except Exception as exc:  # a torch/pickle error or missing keys: not a weights file of ours
         raise InputError(f"not a SemSynth weights file ({type(exc).__name__}: {exc})", path) from None
     points = int(meta.get("points") or meta["config"]["points"])
-    return Classifier(model, meta["classes"], points, meta, views=views)
+    head = None
+    if fusion is True:
+        fusion = path.with_suffix(FUSION_SUFFIX)
+    if fusion not in (None, False):
+        from semsynth.learning import fusion as fusion_module
+
+        head = fusion_module.load(fusion)
+    return Classifier(model, meta["classes"], points, meta, views=views, fusion=head)
 
 
-def load_default(views: int = DEFAULT_VIEWS) -> Classifier:
-    """The shipped classifier (no download, no argument)."""
-    return load(DEFAULT_WEIGHTS, views=views)
+def load_default(views: int = DEFAULT_VIEWS, fusion: bool | str | Path | None = DEFAULT_FUSION) -> Classifier:
+    """The shipped classifier (no download, no argument); ``fusion`` as in :func:`load`."""
+    return load(DEFAULT_WEIGHTS, views=views, fusion=fusion)
 
 
 def export_weights(checkpoint: str | Path, out: str | Path = DEFAULT_WEIGHTS, card: dict | None = None) -> Path:

@@ -109,18 +109,9 @@ _WALL_T = 0.1  # wall thickness (Neufert: 0.1 m partition walls)
 def furniture_styles(fine: str, split: str) -> list[str]:
     """The furniture styles of one split: "test" the classifier's held-out styles
     (shapes.HELD_OUT); "val" about a fifth of the training styles (never the commonest
-    kinds, shapes._ALWAYS_TRAIN), fixed by a seed; "train" the rest."""
-    train = shapes.train_styles(fine)
-    if split == "test":
-        return list(shapes.HELD_OUT[fine])
-    spare = [s for s in train if s not in shapes._ALWAYS_TRAIN[fine]]
-    rng = np.random.default_rng(sum(map(ord, fine)) + 7)  # fixed: the split must never move
-    val = sorted(rng.choice(spare, size=max(1, len(train) // 5), replace=False).tolist()) if spare else []
-    if split == "val":
-        return val or list(train)
-    if split != "train":
-        raise ValueError(f"unknown split {split!r} (train, val or test)")
-    return [s for s in train if s not in val]
+    kinds, shapes._ALWAYS_TRAIN), fixed by a seed; "train" the rest
+    (:func:`semsynth.learning.shapes.split_styles`, where scenes find them too)."""
+    return shapes.split_styles(fine, split)
 
 
 @dataclass

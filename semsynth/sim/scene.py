@@ -23,7 +23,10 @@ from semsynth.sim.noise import KinectNoise, SensorModel, apply_range, quantize, 
 from semsynth.sim.raycast import CompiledMeshes, cast
 
 SCENE_KINDS = ("room", "furniture", "stairs_up", "stairs_down", "hole", "empty", "no_ground")
-STYLE_SPLITS = ("all", "train", "held_out")
+# "rooms_train" / "rooms_val": the furniture-style splits of semsynth.sim.rooms
+# (shapes.split_styles: the training styles less about a fifth kept for validation), for data
+# fitted on the training styles and checked on styles it never saw, held_out still untouched
+STYLE_SPLITS = ("all", "train", "held_out", "rooms_train", "rooms_val")
 
 # The camera the demo renders from: a Kinect v1 on a chest / head mount at 1.2 m, pitched
 # 15 deg down (the brief for `semsynth demo`; the paper's user wears the sensor at chest height).
@@ -277,7 +280,9 @@ def _random_furniture(rng: np.random.Generator, placer: _Placer) -> PlacedMesh |
 def _pick_style(fine: str, split: str, rng: np.random.Generator) -> str:
     from semsynth.learning import shapes
 
-    pool = {"all": shapes.styles, "train": shapes.train_styles, "held_out": lambda c: list(shapes.HELD_OUT[c])}
+    pool = {"all": shapes.styles, "train": shapes.train_styles, "held_out": lambda c: list(shapes.HELD_OUT[c]),
+            "rooms_train": lambda c: shapes.split_styles(c, "train"),
+            "rooms_val": lambda c: shapes.split_styles(c, "val")}
     options = pool[split](fine)
     # wall-hung pieces (toilets) need a wall behind them; free-standing placement would float
     # them mid-room, so scenes leave those styles to the classifier's own data
@@ -338,7 +343,9 @@ def make_scene(seed: int, kind: str = "room", furniture: bool = False, n_objects
 
     ``furniture``: the objects (and the flight of "stairs_up") are ``semsynth.learning.shapes``
     furniture of the fine ``classes`` (default: all but stairs) in ``styles`` "all", "train"
-    or "held_out" (the classifier's split), with fine_label, semantic class and style set;
+    or "held_out" (the classifier's split) or "rooms_train" / "rooms_val" (the training styles
+    split as :func:`semsynth.learning.shapes.split_styles` splits them), with fine_label,
+    semantic class and style set;
     otherwise boxes and cylinders of furniture size.
     """
     if kind not in SCENE_KINDS:

@@ -92,6 +92,23 @@ def train_styles(fine_class: str) -> list[str]:
     return [s for s in styles(fine_class) if s not in HELD_OUT[fine_class]]
 
 
+def split_styles(fine: str, split: str) -> list[str]:
+    """The furniture styles of one split of the room data (semsynth.sim.rooms): "test" the
+    classifier's held-out styles (HELD_OUT); "val" about a fifth of the training styles
+    (never the commonest kinds, _ALWAYS_TRAIN), fixed by a seed; "train" the rest."""
+    train = train_styles(fine)
+    if split == "test":
+        return list(HELD_OUT[fine])
+    spare = [s for s in train if s not in _ALWAYS_TRAIN[fine]]
+    rng = np.random.default_rng(sum(map(ord, fine)) + 7)  # fixed: the split must never move
+    val = sorted(rng.choice(spare, size=max(1, len(train) // 5), replace=False).tolist()) if spare else []
+    if split == "val":
+        return val or list(train)
+    if split != "train":
+        raise ValueError(f"unknown split {split!r} (train, val or test)")
+    return [s for s in train if s not in val]
+
+
 def generate(fine_class: str, rng: np.random.Generator, style: str | None = None) -> trimesh.Trimesh:
     """One random piece of furniture of ``fine_class`` (a style drawn at random if None).
 
