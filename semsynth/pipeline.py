@@ -135,7 +135,8 @@ class Pipeline:
     Parameters mirror ``semsynth synthesize``: ``camera`` a preset name, YAML path or
     Camera; ``pose`` a known pose (from an IMU) or None to estimate it from the ground (NaN height,
     or NaN pitch and roll, for the part that is not known: see ``detect_ground``);
-    ``classifier`` "default" (the shipped PointNet), None (geometry only) or an object
+    ``classifier`` "default" (the shipped PointNet), "fusion" (the same with the fusion head
+    of semsynth.learning.fusion on top), None (geometry only) or an object
     with ``predict_batch``.
     """
 
@@ -568,13 +569,21 @@ def _default_classifier() -> Any:
     return load_default()
 
 
+@functools.lru_cache(maxsize=1)
+def _fusion_classifier() -> Any:
+    """The shipped classifier with the fusion head on (semsynth.learning.fusion), loaded once."""
+    from semsynth.learning.classify import load_default
+
+    return load_default(fusion=True)
+
+
 def _resolve_classifier(classifier: Any) -> Any:
     if classifier is None or classifier is False:
         return None
     if isinstance(classifier, str):
-        if classifier != "default":
-            raise InputError(f"unknown classifier {classifier!r} (use 'default' or none)")
-        return _default_classifier()
+        if classifier not in ("default", "fusion"):
+            raise InputError(f"unknown classifier {classifier!r} (use 'default', 'fusion' or none)")
+        return _default_classifier() if classifier == "default" else _fusion_classifier()
     if not hasattr(classifier, "predict_batch"):
         raise InputError("classifier must have a predict_batch(clouds, frame='ground') method")
     return classifier

@@ -209,9 +209,9 @@ def test_real_frame_has_no_false_labels(clf, real_depth_path):
     # the wall: rejected by the network itself when it was one segment with the curtains
     # (p = 0.33); segmented apart as the room's wall (perception.walls) the network calls it
     # stairs at p = 0.97 (measured), and the wall rule (and the missing treads) keep it off;
-    # walls are not classified at all
+    # walls are not classified at all; with the fusion head on (an option) it is "other"
     assert wall["height_m"] > 1.4 and wall["label"] is None
-    assert wall["label_reason"] == "wall" or wall["prob"] < 0.85
+    assert wall["label_reason"] in ("wall", "other") or wall["prob"] < 0.85
     on_wall = {s["id"] for s in res.scene["segments"] if s["label_reason"] == "wall"}
     assert on_wall  # the room's wall is found as one
     # the network alone, besides the chair and the walls: nothing passes the threshold

@@ -167,3 +167,21 @@ def test_the_shipped_head_loads_and_states_its_promise():
     assert head.network_classes == tuple(FINE_CLASSES)
     assert head.threshold is not None and 0.0 < head.threshold < 1.0
     assert "at most 5%" in head.meta["promise"]
+
+
+def test_the_pipeline_with_the_fusion_head_on_the_real_chair_frame(real_depth_path):
+    """Pipeline(classifier="fusion"): the head's threshold is the pipeline's, every segment
+    the network was asked about carries the head's answer (seven classes, other among them),
+    the chair is still the only label drawn."""
+    from semsynth.perception.camera import Camera
+    from semsynth.pipeline import Pipeline
+
+    pipe = Pipeline(camera=Camera.preset("kinect1"), classifier="fusion")
+    assert pipe.classifier.fusion is not None and pipe.prob_threshold == pipe.classifier.fusion.threshold
+    res = pipe.run(real_depth_path)
+    drawn = [s for s in res.scene["segments"] if s["label"] is not None]
+    assert [s["label"] for s in drawn] == ["sit"] and drawn[0]["prob"] >= pipe.prob_threshold
+    asked = [lab.prediction for lab in res.labels if lab.prediction is not None]
+    assert asked and all(set(p.probs) == set(OUTPUT_SEMANTIC) for p in asked)
+    reasons = {s["label_reason"] for s in res.scene["segments"]} - {None}
+    assert reasons <= {"below_threshold", "other", "wall", "stairs_without_treads"}

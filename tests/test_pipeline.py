@@ -230,7 +230,7 @@ def test_real_chair_is_labelled_sit_above_the_threshold(semantic, real_depth_pat
     walls = [s for s in tall if s["label_reason"] == "wall"]
     assert walls and all(s["raw_label"] is None and s["fine_label"] is None for s in walls)
     # the rest (curtains) classified and not drawn: the network alone put them below its
-    # threshold (put_in at 0.836), the fusion head (shipped on top) calls them other
+    # threshold (put_in at 0.836); the fusion head (an option) calls them other
     assert all(s["label_reason"] in ("below_threshold", "other") and s["raw_label"] is not None
                for s in tall if s not in walls)
     r, c = chair["pin"]

@@ -34,6 +34,9 @@ def add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ground", choices=("dcgd", "ransac"), default="dcgd")
     p.add_argument("--mode", choices=("semantic", "raw"), default="semantic")
     p.add_argument("--no-classify", action="store_true", help="map segments by geometry only")
+    p.add_argument("--fusion", action="store_true",
+                   help="put the fusion head on the classifier (network + segment geometry, an 'other' answer; "
+                   "docs/MODEL_CARD.md)")
 
 
 def pipeline_kwargs(args: argparse.Namespace) -> dict:
@@ -61,7 +64,7 @@ def pipeline_kwargs(args: argparse.Namespace) -> dict:
         segmentation=args.segmentation,
         mode=args.mode,
         pose=pose,
-        classifier=None if args.no_classify else "default",
+        classifier=None if args.no_classify else ("fusion" if getattr(args, "fusion", False) else "default"),
         depth_scale=args.depth_scale,
     )
 

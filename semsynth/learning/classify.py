@@ -60,11 +60,12 @@ MIN_POINTS = 50  # issue #3: fewer points than this say nothing about a shape
 MAX_POINTS = 200_000  # issue #3: a whole 640 x 480 frame's worth of one segment, roughly
 DEFAULT_VIEWS = 2  # test-time views; measured here: see docs/MODEL_CARD.md
 FUSION_SUFFIX = ".fusion.json"  # the fusion head beside the weights (semsynth.learning.fusion)
-# load_default puts the shipped fusion head on the network: on both held-out rendered room
-# sets of benchmarks/real_frames.py it labels more objects right (60 -> 65 %, 48 -> 60 %) and
-# none wrong (0 / 1.4 % before), the real frames unchanged (26 % right, 7 % wrong); see
-# docs/MODEL_CARD.md, "Fusion head".
-DEFAULT_FUSION: bool = True
+# load_default leaves the shipped fusion head off: on main's pipeline (095b0d7) it labelled
+# 61 % of the objects of benchmarks/real_frames.py's held-out rooms 910000 right against the
+# network's 64 % (930000: 55 against 52 %; real frames 30 against 33 %), wrong unchanged and
+# furniture labels on `other` objects 4 -> 0 %: not better on both sets, so an option
+# (load_default(fusion=True), Pipeline(classifier="fusion")); docs/MODEL_CARD.md, "Fusion head".
+DEFAULT_FUSION: bool = False
 
 __all__ = ["Classifier", "Prediction", "load_default", "load", "ground_to_zup", "check_points"]
 
