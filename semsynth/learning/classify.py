@@ -60,9 +60,9 @@ MIN_POINTS = 50  # issue #3: fewer points than this say nothing about a shape
 MAX_POINTS = 200_000  # issue #3: a whole 640 x 480 frame's worth of one segment, roughly
 DEFAULT_VIEWS = 2  # test-time views; measured here: see docs/MODEL_CARD.md
 FUSION_SUFFIX = ".fusion.json"  # the fusion head beside the weights (semsynth.learning.fusion)
-# load_default leaves the shipped fusion head off: on main's pipeline (095b0d7) it labelled
-# 61 % of the objects of benchmarks/real_frames.py's held-out rooms 910000 right against the
-# network's 64 % (930000: 55 against 52 %; real frames 30 against 33 %), wrong unchanged and
+# load_default leaves the shipped fusion head off: on main's pipeline (cbdf067) it labelled
+# 62 % of the objects of benchmarks/real_frames.py's held-out rooms 910000 right against the
+# network's 65 % (930000: 55 against 52 %; real frames 30 against 33 %), wrong unchanged and
 # furniture labels on `other` objects 4 -> 0 %: not better on both sets, so an option
 # (load_default(fusion=True), Pipeline(classifier="fusion")); docs/MODEL_CARD.md, "Fusion head".
 DEFAULT_FUSION: bool = False
