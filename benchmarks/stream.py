@@ -84,7 +84,7 @@ def count_flips(seq: list) -> int:
 _MISSING = object()
 
 
-def run_walk(seed: int, speed: float, kind: str, duration: float, classifier) -> dict:
+def run_walk(seed: int, speed: float, kind: str, duration: float, classifier, evidence=None) -> dict:
     from semsynth.perception.camera import Camera
     from semsynth.pipeline import Pipeline
     from semsynth.sim.walk import WalkParams, make_walk, render_walk
@@ -96,7 +96,7 @@ def run_walk(seed: int, speed: float, kind: str, duration: float, classifier) ->
                         appear_at_s=3.0 if kind == "furniture" else None)
     walk = make_walk(seed, params, kind=kind)
     per_frame = Pipeline(camera=cam, device="basisr", classifier=classifier)
-    procs = {d: StreamProcessor(camera=cam, device=d, classifier=classifier) for d in DEVICES}
+    procs = {d: StreamProcessor(camera=cam, device=d, classifier=classifier, evidence=evidence) for d in DEVICES}
     mapper = PinMapper(per_frame.device, per_frame.view)
     n_obj = len(walk.scene.objects)
     geo = walk.scene.object_geometry()
@@ -333,20 +333,24 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--json", help="write all results here")
     ap.add_argument("--markdown", action="store_true", help="print the README tables")
+    ap.add_argument("--none-switch-ratio", type=float, default=None,
+                    help="stream label fusion: the lead a label needs over 'none' (default: as any switch, 2)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     import logging
 
     logging.getLogger("semsynth").setLevel(logging.ERROR)  # per-frame mode logs each frame's warnings
     from semsynth.learning.classify import load_default
+    from semsynth.stream.tracking import EvidenceParams
 
     clf = load_default()
+    evidence = EvidenceParams(none_switch_ratio=args.none_switch_ratio)
     rows = []
     for kind in args.kinds:
         for speed in args.speeds:
             for seed in args.seeds:
                 t = time.perf_counter()
-                r = run_walk(seed, speed, kind, args.duration, clf)
+                r = run_walk(seed, speed, kind, args.duration, clf, evidence)
                 rows.append(r)
                 print(f"{kind} seed {seed} speed {speed}: {json.dumps({k: v for k, v in r.items() if k != 'devices'})}"
                       f" latency {({d: r['devices'][d]['latency_s'] for d in DEVICES})} "

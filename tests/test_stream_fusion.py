@@ -286,3 +286,24 @@ def test_the_floor_is_tracked_between_searches(walk_frames):
     # the odometry comes out the same either way (within what the walk's test allows)
     assert final[10]["z_m"] == pytest.approx(final[0]["z_m"], abs=0.05)
     assert final[10]["yaw_deg"] == pytest.approx(final[0]["yaw_deg"], abs=1.0)
+
+
+def test_none_switch_ratio_lets_a_label_replace_none_sooner():
+    from semsynth.stream.tracking import EvidenceParams, LabelEvidence
+
+    def run(params):
+        ev = LabelEvidence(params)
+        for _ in range(10):  # partial views first: "none" decided
+            ev.add(None, None)
+        assert ev.current == "__none__"
+        shown = []
+        for _ in range(8):
+            ev.add("sit", 0.9)
+            shown.append(ev.label)
+        return shown
+
+    default = run(EvidenceParams())
+    eager = run(EvidenceParams(none_switch_ratio=1.0))
+    assert default.index("sit") > eager.index("sit")  # twice none's evidence against just more
+    # the default is the plain switch ratio: the same as before the option existed
+    assert run(EvidenceParams(none_switch_ratio=2.0)) == default

@@ -54,7 +54,15 @@ from semsynth.pipeline import (
     _wall_segments,
 )
 from semsynth.stream.sources import Source
-from semsynth.stream.tracking import Observation, PoseTracker, Track, Tracker, WorldPose, top_view_points
+from semsynth.stream.tracking import (
+    EvidenceParams,
+    Observation,
+    PoseTracker,
+    Track,
+    Tracker,
+    WorldPose,
+    top_view_points,
+)
 from semsynth.stream.updates import Update, UpdateParams, UpdateScheduler
 from semsynth.tactile.scene import SceneObject
 from semsynth.tactile.synthesis import FOOTPRINT, HOLE, PinMapper, blank_frame, device_levels, synthesize_pins
@@ -112,14 +120,15 @@ class StreamProcessor:
 
     def __init__(self, camera: str | Path | Camera = "kinect1", device: str = "basisr", labels: str = "zatout2021",
                  classifier: Any = "default", params: StreamParams | None = None,
-                 update_params: UpdateParams | None = None, partial: bool = True, **pipeline_kwargs: Any):
+                 update_params: UpdateParams | None = None, partial: bool = True,
+                 evidence: EvidenceParams | None = None, **pipeline_kwargs: Any):
         self.pipe = Pipeline(camera=camera, device=device, labels=labels, classifier=classifier, **pipeline_kwargs)
         self._pipes: dict[tuple, Pipeline] = {self._cam_key(self.pipe.camera): self.pipe}
         self._pipe_kwargs = dict(device=self.pipe.device, labels=self.pipe.label_set, **pipeline_kwargs)
         self.p = params or StreamParams()
         self.device = self.pipe.device
         self.poses = PoseTracker()
-        self.tracker = Tracker()
+        self.tracker = Tracker(evidence=evidence)
         self.scheduler = UpdateScheduler(self.device, update_params, partial=partial)
         self.mapper = PinMapper(self.device, self.pipe.view)
         self._holes: deque[np.ndarray] = deque(maxlen=3)  # each frame's hole cells (keys)

@@ -294,6 +294,11 @@ class EvidenceParams:
     # should not unlabel a chair decided over many views. Tuned on seeds 10, 11 of
     # benchmarks/stream.py (0.6 and 1.4 m/s), reported on seeds never tuned on
     none_weight: float = 0.5
+    # the lead a label needs over "none" (no label shown) to replace it; None: switch_ratio.
+    # 1.0 (a label shows once it out-votes "none") was tried on the dev walks (seeds 10-11,
+    # benchmarks/stream.py --none-switch-ratio 1): right-label share 0.833 -> 0.85 median,
+    # 0.641 -> 0.713 worst, flips 9 -> 10; not the default (README, Streams)
+    none_switch_ratio: float | None = None
 
 
 NONE_LABEL = "__none__"
@@ -328,7 +333,10 @@ class LabelEvidence:
         best = max(self.scores, key=self.scores.get)
         if best == self.current or self.scores[best] < self.p.min_evidence:
             return
-        if self.current is None or self.scores[best] >= self.p.switch_ratio * self.scores.get(self.current, 0.0):
+        ratio = self.p.switch_ratio
+        if self.current == NONE_LABEL and self.p.none_switch_ratio is not None:
+            ratio = self.p.none_switch_ratio
+        if self.current is None or self.scores[best] >= ratio * self.scores.get(self.current, 0.0):
             self.current = best
 
     @property
