@@ -51,7 +51,7 @@ def objects_of(data: dict[str, np.ndarray]) -> np.ndarray:
 class Scorer:
     """Right share of furniture objects and wrong share of drawn labels for given thresholds."""
 
-    def __init__(self, data: dict[str, np.ndarray], classes: tuple[str, ...]):
+    def __init__(self, data: dict[str, np.ndarray]):
         from semsynth.classes import FINE_CLASSES, OUTPUT_SEMANTIC, SEMANTIC_OF, FineClass
 
         self.net = [str(c) for c in OUTPUT_SEMANTIC if str(c) != "other"]
@@ -84,7 +84,8 @@ def per_class(score: Scorer, max_wrong: float, start: float = 0.85) -> dict[str,
         for c in score.net:
             if c == "stairs":
                 continue  # decided by the treads, not by a threshold
-            best_r, best_t = (score(th)[0], th[c]) if score(th)[1] <= max_wrong else (-1.0, th[c])
+            r0, w0, _ = score(th)
+            best_r, best_t = (r0 if w0 <= max_wrong else -1.0), th[c]
             for g in GRID:
                 r, w, _ = score({**th, c: g})
                 if w <= max_wrong and r > best_r + 1e-12:
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     data = collect("rooms", "val", args.val, args.seed, clf, args.cache)
     if args.scenes_val:
         data = join(data, collect("scenes", "val", args.scenes_val, args.seed, clf, args.cache))
-    score = Scorer(data, clf.classes)
+    score = Scorer(data)
     rows = []
     print(f"{int(score.furniture.sum())} furniture and {int((~score.furniture).sum())} other objects "
           f"(largest segments) of {len(data['truth'])} validation segments")

@@ -92,6 +92,23 @@ LABEL_REASONS = (
 )
 
 
+class StageClock:
+    """Milliseconds per stage, each ``lap`` timed from the previous one (what goes into
+    ``timing_ms``; Pipeline.run and the stream's frames share it)."""
+
+    def __init__(self) -> None:
+        self.ms: dict[str, float] = {}
+        self._t = time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.ms[stage] = round((now - self._t) * 1000.0, 3)
+        self._t = now
+
+    def total(self) -> None:
+        self.ms["total"] = round(sum(self.ms.values()), 3)
+
+
 @dataclass(frozen=True)
 class SegmentLabel:
     """The classify stage's verdict on one segment.
@@ -198,15 +215,9 @@ class Pipeline:
         self.segment_params = SegmentParams(focal_px=self.work_camera.fx)
 
     def run(self, depth: str | Path | np.ndarray, name: str = "depth") -> SynthesisResult:
-        timing: dict[str, float] = {}
+        clock = StageClock()
+        timing, lap = clock.ms, clock.lap
         warnings: list[str] = []
-        t = time.perf_counter()
-
-        def lap(stage: str) -> None:
-            nonlocal t
-            now = time.perf_counter()
-            timing[stage] = round((now - t) * 1000.0, 3)
-            t = now
 
         depth_m = load_depth(depth, self.camera, name=name, depth_scale=self.depth_scale)
         if self.step > 1:
@@ -282,7 +293,7 @@ class Pipeline:
                 pins, placements = synthesize_pins(objects, self.device, self.label_set, holes_xz, self.view)
             pins = device_levels(pins, self.device)
             lap("synthesis")
-        timing["total"] = round(sum(timing.values()), 3)
+        clock.total()
         scene = self._scene_dict(name, ground, segments, labels, placements, warnings, timing)
         for w in scene["warnings"]:  # also in scene.json; logged so a caller or the CLI sees them
             logger.warning("%s: %s", name, w)

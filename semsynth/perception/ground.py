@@ -646,8 +646,9 @@ def detect_ground(
 
 # A frame's floor is taken from the previous frame's plane only when the refit stays this close
 # to it: the rendered walks' head bob and pitch sway (semsynth.sim.walk) move the plane by at
-# most ~2 degrees and ~2 cm between frames at 15 frames/s; a larger change is a wrong lock (a
-# low table top, a landing) or a jolt, and the frame goes to the full detection instead.
+# most ~1.5 degrees and ~2 cm between frames at 15 frames/s (2 degrees of sway at 1.8 Hz,
+# 2.5 cm of bob); the bounds are about 4 x that, chosen, not tuned. A larger change is a wrong
+# lock (a low table top, a landing) or a jolt, and the frame goes to the full detection instead.
 TRACK_MAX_TURN_DEG = 6.0
 TRACK_MAX_SHIFT_M = 0.08
 # The floor is searched for among the pixels within this of the previous frame's plane (m):

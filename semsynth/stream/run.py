@@ -49,6 +49,7 @@ from semsynth.pipeline import (
     DROP_BELOW_M,
     Pipeline,
     SegmentLabel,
+    StageClock,
     SynthesisResult,
     _add_stairwells,
     _wall_segments,
@@ -94,7 +95,9 @@ class StreamParams:
     # the floor is refitted from the previous frame's plane (perception.ground.track_ground)
     # and searched for afresh (DCGD) on every 10th frame (0.7 s at 15 Hz), on the first, and
     # whenever the refit is refused: a wrong lock lasts at most that long. The search is ~4 ms
-    # of a VGA frame; 0 searches every frame. Measured by benchmarks/stream.py (18 held-out walks)
+    # of a VGA frame; 0 searches every frame. 10 is chosen, not tuned: against searching every
+    # frame it gave the same flips, labels and latencies on two walks (seed 20, 1.0 m/s, both
+    # rooms) and on the 18 held-out walks of benchmarks/stream.py 23 flips as before (README)
     full_ground_every: int = 10
 
 
@@ -162,14 +165,8 @@ class StreamProcessor:
         for no reading, already checked (what a :class:`Source` yields): the checks are skipped."""
         from semsynth.io.depthio import load_depth
 
-        timing: dict[str, float] = {}
-        tic = time.perf_counter()
-
-        def lap(stage: str) -> None:
-            nonlocal tic
-            now = time.perf_counter()
-            timing[stage] = round((now - tic) * 1000.0, 3)
-            tic = now
+        clock = StageClock()
+        timing, lap = clock.ms, clock.lap
 
         pipe = self._pipeline_for(camera)
         warnings: list[str] = []
@@ -248,7 +245,7 @@ class StreamProcessor:
         lap("synthesis")
         update, why = self._offer(target, pins, t, shown, objects, placements, world)
         lap("display")
-        timing["total"] = round(sum(timing.values()), 3)
+        clock.total()
         record = {
             "frame": int(index),
             "t": round(float(t), 6),
