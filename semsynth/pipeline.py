@@ -8,6 +8,7 @@ docs/ARCHITECTURE.md and each one's time goes into ``scene["timing_ms"]``.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import logging
 import math
@@ -291,6 +292,12 @@ class Pipeline:
             else:
                 objects = [self._scene_object(s, lab) for s, lab in zip(segments, labels, strict=True)]
                 pins, placements = synthesize_pins(objects, self.device, self.label_set, holes_xz, self.view)
+                unshown = sum(p.footprint_pins == 0 for p in placements)
+                if unshown:
+                    # what no pin shows is no object of this frame (see _drop_unshown)
+                    warnings.append(f"{unshown} segment(s) outside the pin area left out")
+                    segmentation, segments, labels, objects, placements = _drop_unshown(
+                        segmentation, segments, labels, objects, placements)
             pins = device_levels(pins, self.device)
             lap("synthesis")
         clock.total()
@@ -506,6 +513,38 @@ def _wall_segments(segmentation: Segmentation, walls: np.ndarray | None) -> set[
     total = np.bincount(lab[ok], minlength=n)
     on = np.bincount(lab[ok & walls], minlength=n)
     return {int(k) for k in np.flatnonzero(on * 2 >= np.maximum(total, 1)) if total[k] > 0}
+
+
+def _drop_unshown(
+    segmentation: Segmentation, segments: list[SegmentFeatures], labels: list[SegmentLabel],
+    objects: list[SceneObject], placements: list[Placement],
+) -> tuple[Segmentation, list[SegmentFeatures], list[SegmentLabel], list[SceneObject], list[Placement]]:
+    """The segments that reach the pin area, renumbered 0..k-1 in their order (by size).
+
+    A segment whose footprint covers no pin (synthesize_pins: "outside the pin area") is
+    not drawn, so it is not described either: the pass-through range (0.8-4.0 m) is taken
+    along the camera's axis, the pin area along the floor, and a camera pitched down keeps
+    things nearer than 0.8 m on the floor (7scenes_redkitchen_000000: a chair's back rail
+    0.62 m ahead, the chair's largest piece, stood for the chair in scene.json and
+    segments.png while only its seat was drawn). Its pixels leave segments.png, as those of
+    a segment the features stage drops."""
+    keep = [i for i, p in enumerate(placements) if p.footprint_pins > 0]
+    new_of = {segments[i].id: k for k, i in enumerate(keep)}
+    lut = np.full(segmentation.n_segments + 1, -1, dtype=np.int32)  # the last entry: label -1
+    for old, new in new_of.items():
+        lut[old] = new
+    sizes = None
+    if segmentation.sizes is not None and len(segmentation.sizes) == segmentation.n_segments:
+        sizes = np.asarray(segmentation.sizes)[[segments[i].id for i in keep]]
+    seg = Segmentation(lut.take(np.asarray(segmentation.labels)), segmentation.method, len(keep), sizes)
+    feats = [dataclasses.replace(segments[i], id=k) for k, i in enumerate(keep)]
+    objs = [dataclasses.replace(objects[i], id=k) for k, i in enumerate(keep)]
+    places = []
+    for k, i in enumerate(keep):
+        place = placements[i]
+        place.id = k
+        places.append(place)
+    return seg, feats, [labels[i] for i in keep], objs, places
 
 
 def _decimated(camera: Camera, step: int) -> Camera:

@@ -287,3 +287,29 @@ def test_stairs_without_treads_fall_back_to_the_best_other_class():
     # an unsure stairs answer stays below the threshold
     unsure = _prediction({"stairs": 0.6, "sit": 0.4, "put_on": 0.0, "put_in": 0.0, "bathtub": 0.0, "toilet": 0.0})
     assert pipe._verdict(unsure, no_step, stairwell=False) == (None, "below_threshold")
+
+
+def test_a_segment_no_pin_shows_is_left_out_of_the_scene(geometric):
+    """A box 0.55-0.75 m ahead on the floor, seen by a camera 1.4 m up pitched 40 degrees
+    down: its readings lie 0.9-1.1 m along the camera's axis (inside the 0.8-4.0 m
+    pass-through) but nearer than the pin area's 0.8 m on the floor, so no pin shows it; it
+    is not described (scene.json, segments.png), while a box at 2 m is."""
+    from semsynth.io.outputs import segment_image
+    from semsynth.sim import primitives as prim
+    from semsynth.sim.scene import PlacedMesh, SceneSpec
+
+    near = PlacedMesh(prim.box((0.4, 0.6, 0.2), 0.0, 0.65), "box")
+    far = PlacedMesh(prim.box((0.5, 0.7, 0.5), 0.0, 2.0), "box")
+    spec = SceneSpec(objects=[near, far], floor=prim.floor_with_hole((-3.0, 3.0, -1.0, 6.0), None))
+    pose = Pose(1.4, 40.0, 0.0)
+    frame = render(spec, CAM, pose, noise=False, seed=0)
+    assert (frame.instance == 0).sum() > 2000  # the near box is well in view
+    result = Pipeline(camera=CAM, classifier=None, pose=pose).run(frame.depth)
+    seg = segment_image(result).astype(np.int64) - 1
+    assert (seg[frame.instance == 0] < 0).all()
+    ids, counts = np.unique(seg[frame.instance == 1], return_counts=True)
+    assert counts[ids >= 0].sum() >= 0.9 * counts.sum()
+    assert all(s["footprint_pins"] > 0 for s in result.scene["segments"])
+    assert [s["id"] for s in result.scene["segments"]] == list(range(len(result.scene["segments"])))
+    assert result.segmentation.n_segments == len(result.segments) == len(result.labels) == len(result.objects)
+    assert any("outside the pin area left out" in w for w in result.scene["warnings"])
