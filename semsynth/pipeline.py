@@ -252,7 +252,7 @@ class Pipeline:
                 holes_xz = points_g[ground.hole_mask][:, [0, 2]]
             lap("transform")
             # walls segmented apart: furniture against them would join them (perception.walls)
-            walls = wall_mask(points_g, occupied) if self.walls else None
+            walls = wall_mask(points_g, occupied, floor=ground.mask) if self.walls else None
             segmentation = segment(
                 points_g,
                 occupied,

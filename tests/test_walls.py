@@ -124,3 +124,27 @@ def test_walls_apart_in_one_pass_is_the_two_pass_segmentation(real_depth_path):
         assert set(got.apart_ids) == _wall_segments(got, apart)
         n_walls += len(got.apart_ids)
     assert n_walls >= 2  # the check saw wall segments, not only frames without walls
+
+
+def test_a_wardrobe_with_no_wall_in_range_behind_it_is_no_wall():
+    """A wardrobe's front with the room's wall beyond the 4 m range: nothing occupied lies
+    behind it, but the floor runs on past it on both sides (MAX_FLOOR_BEYOND); a room wall
+    has no floor behind it. Without the floor the front passes for a wall."""
+    wardrobe = prim.box_between((-0.7, 0.0, 2.4), (0.7, 2.1, 3.0))
+    frame = _frame([wardrobe])
+    res = Pipeline(camera=CAM, classifier=None).run(frame.depth)
+    pts = res.ground.pose.to_ground(CAM.backproject(res.depth))
+    occ = res.ground.occupied() & np.isfinite(pts[..., 1])
+    front = frame.instance == 0
+    assert wall_mask(pts, occ)[front].mean() > 0.5  # the old test alone: a wall
+    assert wall_mask(pts, occ, floor=res.ground.mask)[front].mean() < 0.05
+
+
+def test_a_wall_with_the_floor_before_it_stays_a_wall():
+    """The floor test must keep a room wall: the floor ends at its foot."""
+    wall = prim.box_between((-2.5, 0.0, 3.0), (2.5, 2.6, 3.1))
+    frame = _frame([wall])
+    res = Pipeline(camera=CAM, classifier=None).run(frame.depth)
+    pts = res.ground.pose.to_ground(CAM.backproject(res.depth))
+    occ = res.ground.occupied() & np.isfinite(pts[..., 1])
+    assert wall_mask(pts, occ, floor=res.ground.mask)[frame.instance == 0].mean() > 0.8

@@ -11,7 +11,10 @@ the rest, so a wall stays a segment (it is drawn) but links nothing.
 
 A wardrobe's or bookcase's front is also a tall vertical plane; it is no wall because the
 wall behind it shows beyond it (above it and beside it): a line counts only when at most
-``MAX_BEYOND`` of the occupied points lie behind it as seen from the camera.
+``MAX_BEYOND`` of the occupied points lie behind it as seen from the camera. Where the wall
+behind does not show (beyond the sensor's range, or above the view), the floor does: it
+runs on past a cupboard's front beside the cupboard, never past a room's wall, so a line
+also counts only when at most ``MAX_FLOOR_BEYOND`` of the floor's points lie behind it.
 """
 
 from __future__ import annotations
@@ -35,6 +38,13 @@ WALL_BAND_M = 0.06
 # A wall has (almost) nothing behind it: at most this share of the occupied points lie more
 # than WALL_BAND_M beyond the line (multipath and flying pixels leave a few; assumed).
 MAX_BEYOND = 0.02
+# ... and at most this share of the floor's points (when the floor is given). Measured on
+# rendered rooms 910000-910059 and 920000-920059 (instance truth): the 97 lines kept on room
+# walls have 0.000-0.001 of the floor beyond them, the 17 lines on furniture fronts
+# 0.002-0.70 (12 of them over 0.05); the one front the MAX_BEYOND test kept (a wardrobe,
+# 920043) has 0.22. On the real frames the walls of kv2_esanet_livingroom have 0.000-0.003
+# and tum_open3d's cubicle partition 0.016. 0.05 is three times the partition's.
+MAX_FLOOR_BEYOND = 0.05
 # A camera sees at most the walls of one room corner and the far wall, plus a partition:
 # 4 (chosen here from that geometry, not measured).
 MAX_WALLS = 4
@@ -81,11 +91,13 @@ def _lines(xz: np.ndarray, rng: np.random.Generator, min_points: int) -> list[tu
     return out
 
 
-def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0) -> np.ndarray:
+def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0,
+              floor: np.ndarray | None = None) -> np.ndarray:
     """(H, W) bool: the occupied pixels that lie on a wall (see the module docstring).
 
-    The lines are looked for on every SUB_STEP-th pixel (a wall holds thousands of pixels);
-    the mask is decided on every pixel."""
+    ``floor``: the floor's pixels (the ground stage's mask), for the MAX_FLOOR_BEYOND test;
+    None skips it. The lines are looked for on every SUB_STEP-th pixel (a wall holds
+    thousands of pixels); the mask is decided on every pixel."""
     mask = np.zeros(occupied.shape, dtype=bool)
     sub_occ = np.ascontiguousarray(occupied[::SUB_STEP, ::SUB_STEP])
     if not sub_occ.any():
@@ -98,6 +110,12 @@ def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0) -> np.n
     if len(high) > MAX_SAMPLE:
         high = high[rng.choice(len(high), MAX_SAMPLE, replace=False)]
     xz_s = sub[:, [0, 2]].astype(np.float64)
+    xz_f = None
+    if floor is not None:
+        sub_floor = np.ascontiguousarray(floor[::SUB_STEP, ::SUB_STEP]) & \
+            np.isfinite(np.ascontiguousarray(points_g[::SUB_STEP, ::SUB_STEP, 0]))
+        if sub_floor.any():
+            xz_f = np.ascontiguousarray(points_g[::SUB_STEP, ::SUB_STEP])[sub_floor][:, [0, 2]].astype(np.float64)
     x, z = points_g[..., 0], points_g[..., 2]
     d = np.empty(occupied.shape, dtype=np.float32)  # one buffer for every line's distances
     t = np.empty_like(d)
@@ -107,6 +125,8 @@ def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0) -> np.n
             n, c = -n, -c
         if np.mean(xz_s @ n - c > WALL_BAND_M) > MAX_BEYOND:
             continue  # things behind it: a cupboard's front, not the room's wall
+        if xz_f is not None and np.mean(xz_f @ n - c > WALL_BAND_M) > MAX_FLOOR_BEYOND:
+            continue  # the floor runs on behind it: a front standing in the room
         with np.errstate(invalid="ignore"):
             # |x n0 + z n1 - c| <= WALL_BAND_M, the same float32 operations in place
             np.multiply(x, np.float32(n[0]), out=d)

@@ -195,18 +195,20 @@ class StreamProcessor:
             if own:
                 occupied = ground.occupied() & valid
                 hole_mask = ground.hole_mask
+                floor = ground.mask
             else:
                 tol = self.p.kept_pose_tolerance_m
                 in_range = ground.in_range if ground.in_range is not None else valid
                 with np.errstate(invalid="ignore"):
                     occupied = in_range & valid & (points_g[..., 1] > tol)
                     hole_mask = in_range & valid & (points_g[..., 1] < -tol)
+                floor = in_range & valid & ~occupied & ~hole_mask
             top = top_view_points(points_g, occupied)
             world = self.poses.update_motion(pose, own, top)
             if not world.registered and index > 0:
                 warnings.append("heading predicted (too little structure to register the top view)")
             lap("pose")
-            walls = wall_mask(points_g, occupied) if pipe.walls else None  # walls apart, as Pipeline.run
+            walls = wall_mask(points_g, occupied, floor=floor) if pipe.walls else None  # as Pipeline.run
             segmentation = segment(points_g, occupied, pipe.segmentation_method, pipe.segment_params,
                                    camera_height_m=pose.height_m, apart=walls)
             # the per-frame stages after segmentation, as Pipeline.run has them
