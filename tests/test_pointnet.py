@@ -15,6 +15,7 @@ from semsynth.learning.pointnet import (
     feature_transform_regularizer,
     fold_batchnorm,
     load_widened,
+    max_pool,
     n_parameters,
     normalize,
     normalize_with_scale,
@@ -65,6 +66,26 @@ def test_bn_folding_matches_eval_model():
     assert torch.allclose(a, b, atol=1e-4)
     assert not any(isinstance(mod, torch.nn.BatchNorm1d) for mod in f.modules())
     assert any(isinstance(mod, torch.nn.BatchNorm1d) for mod in m.modules())  # original untouched
+
+
+def test_folded_max_pool_gives_the_plain_layers_numbers():
+    """max_pool's inference path (ReLU after the max, the last layer a few clouds at a
+    time) must give exactly what the plain layers give (grad enabled: the plain path)."""
+    torch.manual_seed(2)
+    m = PointNet(14, width=0.25, n_size=4)
+    for mod in m.modules():  # batch norms away from the identity, some scales negative
+        if isinstance(mod, torch.nn.BatchNorm1d):
+            mod.running_mean.normal_()
+            mod.running_var.uniform_(0.5, 2.0)
+            mod.weight.data.normal_()
+    f = fold_batchnorm(m.eval())
+    for b, n in ((1, 50), (7, 384), (18, 384), (5, 1000)):  # one block, several, a partial last one
+        x, size = torch.randn(b, n, 3), torch.randn(b, 4)
+        plain = f(x, size)[0]  # autograd on: the plain layers
+        with torch.inference_mode():
+            fast = f(x, size)[0]
+            assert torch.equal(fast, plain.detach())
+            assert torch.equal(max_pool(f.mlp2, f.mlp1(x)), f.mlp2(f.mlp1(x)).amax(dim=1))
 
 
 def test_regulariser():

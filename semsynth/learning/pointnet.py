@@ -16,7 +16,9 @@ Two more choices made for speed, both measured in benchmarks/classify.py:
   global transform, which a few hundred points determine as well as all of them, and
   they cost two thirds of the network.
 
-For inference, :func:`fold_batchnorm` merges every batch norm into the layer before it.
+For inference, :func:`fold_batchnorm` merges every batch norm into the layer before it, and
+the max pools of the folded network skip work that cannot change their result
+(:func:`max_pool`).
 
 One addition to the paper's network: the unit-sphere normalisation throws away how big a
 segment is, and size is what tells a night stand from a dresser, a stool from a table or a
@@ -128,6 +130,37 @@ class Dense(nn.Module):
         self.bn = nn.Identity()
 
 
+# Rows (points x clouds) per GEMM of a pooled layer in folded inference (:func:`max_pool`):
+# 768 x 256 channels (width 0.25) x 4 bytes = 0.8 MB, pooled while it is in the core's cache.
+# Measured here (2 GHz EPYC, 512 KB L2, one thread) on the real Kinect frame's batch (9
+# clouds x 2 views x 384 points), network forward median: 768 rows 11.6 ms, 384 rows 12.2,
+# 1,536 rows 12.2, one GEMM with ReLU after the max 13.3, the plain layers 15.7 ms.
+POOL_ROWS = 768
+
+
+def max_pool(mlp: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``mlp(x).amax(dim=1)``: a per-point MLP of Dense layers, then the max over the points.
+
+    In folded inference (no batch norm left, no gradient) the last layer is Linear + ReLU,
+    and ReLU is monotone, so max(ReLU(h)) = ReLU(max(h)): ReLU goes on the (B, C) maxima, not
+    on every point's (B, N, C) features (the widest array of the network); and that last
+    Linear runs on a few clouds at a time (:data:`POOL_ROWS`) so each block is pooled
+    while still in cache. Every cloud's features are the same GEMM rows either way, so the
+    numbers are the same (tests/test_pointnet.py checks)."""
+    last = mlp[-1]
+    if mlp.training or torch.is_grad_enabled() or not isinstance(last.bn, nn.Identity) or not last.relu:
+        return mlp(x).amax(dim=1)
+    for layer in list(mlp)[:-1]:
+        x = layer(x)
+    b, n = x.shape[0], x.shape[1]
+    lin = last.linear
+    out = x.new_empty(b, lin.out_features)
+    k = max(1, POOL_ROWS // max(n, 1))
+    for i in range(0, b, k):
+        torch.amax(lin(x[i : i + k]), dim=1, out=out[i : i + k])
+    return out.relu_()
+
+
 class TNet(nn.Module):
     """Predicts a k x k transform from the points (k = 3 input, k = 64 w features)."""
 
@@ -143,7 +176,7 @@ class TNet(nn.Module):
         self.register_buffer("eye", torch.eye(k).reshape(1, k * k), persistent=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        g = self.point(x).amax(dim=1)  # amax: no argmax indices, measured 7x faster than max()
+        g = max_pool(self.point, x)  # amax: no argmax indices, measured 7x faster than max()
         return (self.out(self.head(g)) + self.eye).reshape(-1, self.k, self.k)
 
 
@@ -184,7 +217,7 @@ class PointNet(nn.Module):
         if self.feature_tnet is not None:
             t_feat = self.feature_tnet(self._subset(x))
             x = torch.bmm(x, t_feat)
-        x = self.mlp2(x).amax(dim=1)
+        x = max_pool(self.mlp2, x)
         if self.n_size:
             if size is None:
                 size = x.new_zeros(x.shape[0], self.n_size)
