@@ -19,6 +19,7 @@ from semsynth.learning.pointnet import (
     n_parameters,
     normalize,
     normalize_with_scale,
+    quantiles,
     size_features,
 )
 from semsynth.learning.train import TrainConfig, augment, loss_fn, train
@@ -86,6 +87,20 @@ def test_folded_max_pool_gives_the_plain_layers_numbers():
             fast = f(x, size)[0]
             assert torch.equal(fast, plain.detach())
             assert torch.equal(max_pool(f.mlp2, f.mlp1(x)), f.mlp2(f.mlp1(x)).amax(dim=1))
+
+
+def test_quantiles_are_torch_quantile():
+    gen = torch.Generator().manual_seed(0)
+    for i, n in enumerate((1, 2, 5, 383, 384, 1000) * 20):
+        v = torch.randn(4, 3, n, generator=gen) * 10.0 ** (i % 5 - 2)
+        if i % 3 == 0:
+            v[1, 2, i % n] = float("nan")  # a row with a NaN gives NaN
+        if i % 4 == 0:
+            v[0, 0] = 0.5  # ties
+        want = torch.quantile(v, torch.tensor((0.01, 0.5, 0.99)), dim=2)
+        got = quantiles(v, (0.01, 0.5, 0.99))
+        assert torch.equal(got.isnan(), want.isnan())
+        assert torch.equal(got.nan_to_num(7.0), want.nan_to_num(7.0))
 
 
 def test_regulariser():

@@ -89,7 +89,7 @@ def size_features(points: np.ndarray | torch.Tensor) -> torch.Tensor:
     c, s = torch.cos(theta)[:, None], torch.sin(theta)[:, None]  # major axis of the footprint
     along = xy[..., 0] * c + xy[..., 1] * s
     across = xy[..., 1] * c - xy[..., 0] * s
-    q = torch.quantile(torch.stack([x[..., 2], along, across], dim=1), torch.tensor(_Q, dtype=x.dtype), dim=2)
+    q = quantiles(torch.stack([x[..., 2], along, across], dim=1), _Q)
     ext = q[1] - q[0]  # (B, 3): height, major, minor
     lo, hi = SIZE_RANGE_M
     known = ((ext[:, 0] >= lo) & (ext[:, 0] <= hi) & (ext[:, 1] >= lo) & (ext[:, 1] <= hi)
@@ -97,6 +97,20 @@ def size_features(points: np.ndarray | torch.Tensor) -> torch.Tensor:
     feats = torch.cat([torch.log(ext.clamp_min(_SIZE_FLOOR_M)), ext.new_ones(ext.shape[0], 1)], dim=1)
     feats = feats * known[:, None]
     return feats[0] if single else feats
+
+
+def quantiles(v: torch.Tensor, q: tuple[float, ...]) -> torch.Tensor:
+    """``torch.quantile(v, q, dim=-1)`` (linear interpolation, NaN where a row has one), the
+    same numbers by the same steps, with the sort done by numpy: torch's CPU sort of the
+    classify stage's (9, 3, 384) array took 0.64 ms here, numpy's 0.07 ms (measured here, one
+    thread; tests/test_pointnet.py compares the two)."""
+    s = torch.from_numpy(np.sort(v.detach().numpy(), axis=-1))  # NaN sorts last, as in torch
+    last = s.shape[-1] - 1
+    ranks = torch.tensor(q, dtype=v.dtype) * last
+    ranks = ranks.expand(*s.shape[:-1], len(q)).masked_fill(s[..., -1:].isnan(), last)
+    below = ranks.long()
+    out = s.gather(-1, below).lerp_(s.gather(-1, ranks.ceil().long()), ranks - below)
+    return out.movedim(-1, 0)
 
 
 def _c(channels: int, width: float) -> int:
