@@ -228,7 +228,8 @@ class Pipeline:
 
         # the pass-through filter (paper: 800-4000 mm) is the ground stage's range
         ground = detect_ground(
-            points_cam, self.work_camera, method=self.ground_method, pose=self.pose, params=self.ground_params
+            points_cam, self.work_camera, method=self.ground_method, pose=self.pose, params=self.ground_params,
+            depth=depth_m,  # points_cam's z channel, contiguous (faster passes: see detect_ground)
         )
         warnings.extend(ground.warnings)
         lap("ground")

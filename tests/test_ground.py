@@ -177,6 +177,22 @@ def test_bad_arguments_raise_input_error():
         ground.detect_ground(pts[:100], CAM)
     with pytest.raises(InputError):
         ground.detect_ground(pts[..., :2], CAM)
+    with pytest.raises(InputError):  # a depth image of another size than the points
+        ground.detect_ground(pts, CAM, depth=np.ones((10, 10), dtype=np.float32))
+
+
+@pytest.mark.parametrize("pose", [None, Pose(1.2, 20.0, 5.0), Pose(math.nan, 20.0, 5.0), Pose(1.2, math.nan, math.nan)],
+                         ids=["estimated", "given", "no-height", "no-tilt"])
+def test_the_depth_image_given_beside_the_points_changes_nothing(pose):
+    """detect_ground(..., depth=the points' z channel) only runs faster (Pipeline.run)."""
+    fr = frame("room", 1, Pose(1.2, 20.0, 5.0), True)
+    pts = CAM.backproject(fr.depth)
+    a = ground.detect_ground(pts, CAM, pose=pose)
+    b = ground.detect_ground(pts, CAM, pose=pose, depth=fr.depth)
+    assert a.found and b.found
+    assert np.array_equal(a.mask, b.mask) and np.array_equal(a.hole_mask, b.hole_mask)
+    assert np.array_equal(a.plane, b.plane) and a.pose == b.pose
+    assert np.array_equal(a.height_m, b.height_m, equal_nan=True)
 
 
 def test_default_parameters_are_the_authors():

@@ -405,9 +405,10 @@ def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndar
     return flat[winner][keep_cell[keys_w]]
 
 
-def _decide(points: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams,
+def _decide(points: np.ndarray, z: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams,
             floor_sigma_m: float = 0.0):
-    """Full-resolution height above the plane, ground mask and hole mask.
+    """Full-resolution height above the plane, ground mask and hole mask (``z``: the
+    points' depth channel, see detect_ground).
 
     The axial noise sigma(z) = c z^2 moves a point along its ray; its height changes by
     sigma(z) |n . r| with r = p / z, and |n . r| = (d - height) / z ~ d / z near the
@@ -423,7 +424,7 @@ def _decide(points: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, 
     n = plane[:3].astype(np.float32)
     height = (points.reshape(-1, 3) @ n).reshape(points.shape[:2])
     height += np.float32(plane[3])
-    return _masks(height, points[..., 2], in_range, plane, p, floor_sigma_m)
+    return _masks(height, z, in_range, plane, p, floor_sigma_m)
 
 
 def _masks(height: np.ndarray, z: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams,
@@ -523,8 +524,14 @@ def detect_ground(
     method: str = "dcgd",
     pose: Pose | None = None,
     params: DCGDParams | RansacParams | None = None,
+    depth: np.ndarray | None = None,
 ) -> GroundResult:
     """Find the floor in an organised camera-frame cloud (NaN = no reading).
+
+    ``depth``: the cloud's z channel as a contiguous (H, W) array, when the caller has it
+    (the depth image it was back-projected from, as Pipeline.run does): the range test, the
+    noise band and the rise test pass over z, and a pass over the strided channel of the
+    (H, W, 3) cloud took ~8 x longer here (640 x 480: a multiply 0.82 against 0.09 ms).
 
     ``pose``: a known pose is used as it is (``estimated`` False), even where little
     floor is in view; one whose height is NaN (an IMU gives pitch and roll only) gets
@@ -538,7 +545,10 @@ def detect_ground(
         params = DCGDParams() if method == "dcgd" else RansacParams()
     pts = _check_points(points_cam, camera)
     hgt, wid = pts.shape[:2]
-    in_range = _in_range(pts[..., 2], params)
+    z = pts[..., 2] if depth is None else np.asarray(depth, dtype=np.float32)
+    if z.shape != (hgt, wid):
+        raise InputError(f"depth is {z.shape[1]} x {z.shape[0]} but the points are {wid} x {hgt}")
+    in_range = _in_range(z, params)
     empty = np.zeros((hgt, wid), dtype=bool)
     warnings: list[str] = []
 
@@ -565,8 +575,8 @@ def detect_ground(
             return GroundResult(empty, empty.copy(), None, None, True, False, method, warnings, in_range, None)
         pose = Pose(level, pose.pitch_deg, pose.roll_deg)
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
-        height, ground, hole = _decide(pts, in_range, plane, params)
-        _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
+        height, ground, hole = _decide(pts, z, in_range, plane, params)
+        _drop_vertical(ground, height, z, float(plane[3]), camera.fy, params)
         found = int(ground.sum()) >= params.min_ground_pixels
         if not found:
             warnings.append("no ground found: too few pixels on the floor level at the given pitch and roll")
@@ -577,14 +587,14 @@ def detect_ground(
         # pose), its level from the given height
         if math.isnan(pose.pitch_deg) != math.isnan(pose.roll_deg):
             raise InputError("a pose with a known height needs both pitch and roll, or neither")
-        est = detect_ground(points_cam, camera, method, None, params)
+        est = detect_ground(points_cam, camera, method, None, params, depth)
         if est.pose is None:
             est.warnings.append("the camera's pitch and roll could not be estimated from the floor")
             return est
         pose = Pose(pose.height_m, est.pose.pitch_deg, est.pose.roll_deg)
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
-        height, ground, hole = _decide(pts, in_range, plane, params)
-        _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
+        height, ground, hole = _decide(pts, z, in_range, plane, params)
+        _drop_vertical(ground, height, z, float(plane[3]), camera.fy, params)
         n = int(ground.sum())
         if n < params.min_ground_pixels:  # the given height disagrees with the floor seen
             est.warnings.append(f"only {n} pixels lie on the floor at the given height "
@@ -596,8 +606,8 @@ def detect_ground(
         # the camera sees. Emptying the masks here would keep the pose but turn the floor
         # pixels into obstacles and drop the holes.
         plane = np.asarray(pose.floor_plane_cam(), dtype=np.float64)
-        height, ground, hole = _decide(pts, in_range, plane, params)
-        _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
+        height, ground, hole = _decide(pts, z, in_range, plane, params)
+        _drop_vertical(ground, height, z, float(plane[3]), camera.fy, params)
         n = int(ground.sum())
         if n < params.min_ground_pixels:
             warnings.append(
@@ -636,8 +646,8 @@ def detect_ground(
     # than the per-pixel decision: a short stretch of floor constrains pitch poorly, so
     # every floor pixel helps), then the per-pixel decision at full resolution
     plane, est_pose, floor_sigma, _ = _refine(sub_pts, sub_valid, plane, est_pose, params)
-    height, ground, hole = _decide(pts, in_range, plane, params, floor_sigma)
-    _drop_vertical(ground, height, pts[..., 2], float(plane[3]), camera.fy, params)
+    height, ground, hole = _decide(pts, z, in_range, plane, params, floor_sigma)
+    _drop_vertical(ground, height, z, float(plane[3]), camera.fy, params)
     n = int(ground.sum())
     if n < params.min_ground_pixels:
         return none_found(f"only {n} pixels on the best floor plane (need {params.min_ground_pixels})")
