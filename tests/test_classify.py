@@ -264,3 +264,16 @@ def test_batched_prep_is_the_per_view_rule(clf):
             assert np.array_equal(got[v], normalize(sub @ turn))
             if v == 0:
                 assert np.array_equal(first, sub)
+
+
+def test_resamples_are_the_seeded_ones_in_every_thread(clf):
+    """_prepare restores each view's seeded generator instead of seeding anew, one per
+    thread: many threads at once get default_rng(v)'s draws, as one thread does."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(4)
+    clouds = [rng.normal(size=(n, 3)).astype(np.float32) for n in (70, 500, 3000, 12000)] * 4
+    want = [clf._prepare(c, "ground", None)[0] for c in clouds]
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda c: clf._prepare(c, "ground", None)[0], clouds))
+    assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))

@@ -32,6 +32,7 @@ for drawing a label (None for older weights: the pipeline keeps the paper's 0.85
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -132,6 +133,12 @@ class Classifier:
             a = 2 * np.pi * v / self.views
             c, s = np.cos(a), np.sin(a)
             self._turns.append(np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float32))
+        # view v resamples with np.random.default_rng(v), restarted for every cloud; the
+        # seeded state is kept and restored (~6 us) instead of seeding anew (~35 us, 18
+        # times a frame on the real Kinect frame), one generator per thread (a classifier
+        # is shared between pipelines: Pipeline's _default_classifier)
+        self._seeded = [np.random.default_rng(v).bit_generator.state for v in range(self.views)]
+        self._local = threading.local()
         self.fusion: FusionHead | None = None
         self.set_fusion(fusion)  # also sets has_other, semantic_classes and the output maps
 
@@ -180,13 +187,23 @@ class Classifier:
             # fixed seed: the same cloud always gets the same answer. The resample draws
             # indices only, so it is taken first and only its n points change frame (the
             # same points as turning the whole cloud first, at a fraction of the copy)
-            sub = resample(arr, n, np.random.default_rng(v))
+            sub = resample(arr, n, self._view_rng(v))
             if frame == "ground":
                 sub = ground_to_zup(sub)
             if v == 0:
                 first = sub
             np.matmul(sub, self._turns[v], out=out[v])
         return (normalize_views(out) if normalise else out), first
+
+    def _view_rng(self, v: int) -> np.random.Generator:
+        """This thread's generator for view ``v``, in the state np.random.default_rng(v)
+        starts in: the same draws as a fresh default_rng(v)."""
+        rngs = getattr(self._local, "rngs", None)
+        if rngs is None:
+            rngs = self._local.rngs = [np.random.default_rng(v) for v in range(self.views)]
+        rng = rngs[v]
+        rng.bit_generator.state = self._seeded[v]
+        return rng
 
     def size_features(self, clouds: Sequence, frame: str = "zup") -> np.ndarray:
         """(len(clouds), 4) size features the network is given for each cloud: log height,
