@@ -247,8 +247,9 @@ class Pipeline:
             lap("segment")
         else:
             points_g = pose.to_ground(points_cam)
-            valid = np.isfinite(points_g[..., 0])
-            occupied = ground.occupied() & valid
+            # a point is finite where its depth is (load_depth refuses inf): the contiguous
+            # depth image is tested, not the strided x channel (~8 x slower a pass here)
+            occupied = ground.occupied() & np.isfinite(depth_m)
             if ground.hole_mask.any():
                 holes_xz = points_g[ground.hole_mask][:, [0, 2]]
             lap("transform")
