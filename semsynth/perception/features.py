@@ -104,30 +104,38 @@ def footprint(x: np.ndarray, z: np.ndarray, cell_m: float = 0.005) -> tuple[np.n
     z = np.asarray(z, dtype=np.float32)
     if x.size == 0:
         return np.zeros((0, 2)), 0.0
+    # few points (cv2's hull of 500 points: 9 us, the grid: 50 us): the plain hull
+    cand = np.stack([x, z], axis=1) if x.size <= 1000 else _row_ends(x, z, cell_m)
+    hull = cv2.convexHull(cand.reshape(-1, 1, 2)).reshape(-1, 2)
+    area = float(cv2.contourArea(hull.reshape(-1, 1, 2))) if len(hull) >= 3 else 0.0
+    return hull.astype(np.float64), area
+
+
+def _row_ends(x: np.ndarray, z: np.ndarray, cell_m: float) -> np.ndarray:
+    """The centres of the leftmost and rightmost occupied ``cell_m`` cell of every grid row
+    (rows along z) of float32 floor points, the hull's candidates (:func:`footprint`); all
+    the points where the grid would be huge (> 4e6 cells: stray points far apart; the rule
+    of the occupancy grid this replaces, kept so that the hulls stay the same).
+
+    Each row's ends are the least and greatest cell column of its points (np.minimum.at /
+    maximum.at), not a scan of an occupancy grid: the same cells, measured here 0.24 -> 0.19
+    ms for 15,000 points over 1.7 x 0.5 m and 1.9 -> 0.4 ms for 60,000 over 3 x 3 m."""
     x0, z0 = x.min(), z.min()
     inv = np.float32(1.0 / cell_m)
     cx = ((x - x0) * inv).astype(np.int32)
     cz = ((z - z0) * inv).astype(np.int32)
     nx, nz = int(cx.max()) + 1, int(cz.max()) + 1
-    if x.size <= 1000 or nx * nz > 4_000_000:
-        # few points (cv2's hull of 500 points: 9 us, the grid: 50 us), or a huge sparse
-        # footprint of stray points: the plain hull
-        cand = np.stack([x, z], axis=1)
-    else:
-        grid = np.zeros(nz * nx, dtype=np.uint8)
-        grid[cz * nx + cx] = 1
-        grid = grid.reshape(nz, nx)
-        rows = np.flatnonzero(grid.any(axis=1))
-        sub = grid[rows]
-        left = sub.argmax(axis=1)
-        right = nx - 1 - sub[:, ::-1].argmax(axis=1)
-        half = np.float32(cell_m / 2)
-        zz = np.concatenate([rows, rows]).astype(np.float32) * np.float32(cell_m) + z0 + half
-        xx = np.concatenate([left, right]).astype(np.float32) * np.float32(cell_m) + x0 + half
-        cand = np.stack([xx, zz], axis=1)
-    hull = cv2.convexHull(cand.reshape(-1, 1, 2)).reshape(-1, 2)
-    area = float(cv2.contourArea(hull.reshape(-1, 1, 2))) if len(hull) >= 3 else 0.0
-    return hull.astype(np.float64), area
+    if nx * nz > 4_000_000:
+        return np.stack([x, z], axis=1)
+    left = np.full(nz, nx, dtype=np.int32)
+    right = np.full(nz, -1, dtype=np.int32)
+    np.minimum.at(left, cz, cx)
+    np.maximum.at(right, cz, cx)
+    rows = np.flatnonzero(right >= 0)
+    half = np.float32(cell_m / 2)
+    zz = np.concatenate([rows, rows]).astype(np.float32) * np.float32(cell_m) + z0 + half
+    xx = np.concatenate([left[rows], right[rows]]).astype(np.float32) * np.float32(cell_m) + x0 + half
+    return np.stack([xx, zz], axis=1)
 
 
 def compute_features(
