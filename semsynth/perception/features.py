@@ -231,7 +231,8 @@ def _grouped(points: np.ndarray, labels: np.ndarray, n_labels: int, step: int = 
     counts = _count(key, n_labels + 1)
     idx = np.argsort(key, kind="stable")[counts[0]:]
     if step > 1:  # indices into the full frame: no copy of the strided grid
-        idx = (idx // wd) * (step * labels.shape[1]) + (idx % wd) * step
+        row = idx // wd  # and idx - row * wd for idx % wd: numpy's int64 % took 3 x a division here
+        idx = row * (step * labels.shape[1]) + (idx - row * wd) * step
     pts = np.take(points.reshape(-1, 3), idx, axis=0).astype(np.float32, copy=False)  # 7x faster than [idx]
     counts = counts[1:]
     good = np.isfinite(pts[:, 1])

@@ -347,7 +347,7 @@ def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndar
     if flat.size == 0:
         return flat
     pts = np.take(points.reshape(-1, 3), flat, axis=0)
-    cols = flat % w
+    cols = flat - flat // w * w  # flat % w: numpy's int64 % took 3 x a floor division here
     y, z = pts[:, 1], pts[:, 2]
     n_cuts = int(math.floor((p.z_max_m - p.z_min_m) / p.dz_m)) + 1
     cut = np.clip(((z - p.z_min_m) / p.dz_m).astype(np.int64), 0, n_cuts - 1)
@@ -362,7 +362,8 @@ def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndar
     if cell.size == 0:
         return flat[:0]
     cy = best[cell].astype(np.float64)
-    ccut, ccol = cell // w, cell % w
+    ccut = cell // w
+    ccol = cell - ccut * w  # cell % w (see cols)
     # step 3: split into sub-cuts at jumps > h_err, gaps > max_gap or a new cut
     brk = np.ones(cell.size, dtype=bool)
     brk[1:] = (
@@ -468,7 +469,8 @@ def _drop_vertical(ground: np.ndarray, height: np.ndarray, z: np.ndarray, d: flo
         flat += k * w
         hf = height.ravel()
         lower, upper = hf[flat], hf[flat - k * w]
-        zf = z[flat // w, flat % w]  # z may be a strided view (a points array's z channel)
+        row = flat // w
+        zf = z[row, flat - row * w]  # z may be a strided view (a points array's z channel)
         with np.errstate(invalid="ignore"):
             rise = ((upper - lower) > zf * t0) & (lower > zf * t1)
         ground.ravel()[flat[rise]] = False
