@@ -530,10 +530,12 @@ def detect_ground(
 ) -> GroundResult:
     """Find the floor in an organised camera-frame cloud (NaN = no reading).
 
-    ``depth``: the cloud's z channel as a contiguous (H, W) array, when the caller has it
-    (the depth image it was back-projected from, as Pipeline.run does): the range test, the
-    noise band and the rise test pass over z, and a pass over the strided channel of the
-    (H, W, 3) cloud took ~8 x longer here (640 x 480: a multiply 0.82 against 0.09 ms).
+    ``depth``: the depth image the cloud was back-projected from (``points_cam`` is
+    ``camera.backproject(depth)``), when the caller has it, as Pipeline.run does. The same
+    results, sooner: the range test, the noise band and the rise test pass over it instead of
+    the cloud's strided z channel (a pass took ~8 x longer there: 640 x 480, a multiply 0.82
+    against 0.09 ms here), and the decimated grid is back-projected from it (:func:`_sub_points`)
+    instead of gathered from the cloud (1.2 ms here).
 
     ``pose``: a known pose is used as it is (``estimated`` False), even where little
     floor is in view; one whose height is NaN (an IMU gives pitch and roll only) gets
@@ -622,7 +624,10 @@ def detect_ground(
     if not in_range.any():
         return none_found(f"no depth reading within {params.z_min_m}-{params.z_max_m} m")
     s = max(1, int(params.step))
-    sub_pts = np.ascontiguousarray(pts[::s, ::s])  # gathers from a strided view are slow
+    if depth is None:
+        sub_pts = np.ascontiguousarray(pts[::s, ::s])  # gathers from a strided view are slow
+    else:
+        sub_pts = _sub_points(z, camera, s)
     sub_valid = in_range[::s, ::s]
     if method == "dcgd":
         r = max(1, int(params.row_step))
@@ -677,6 +682,18 @@ def _rays(camera: Camera, step: int = 1) -> tuple[np.ndarray, np.ndarray]:
     return u[None, :], v[:, None]
 
 
+def _sub_points(depth: np.ndarray, camera: Camera, step: int) -> np.ndarray:
+    """``camera.backproject(depth)[::step, ::step]``, the same numbers (the same float32
+    ray slopes times the same depths), from the decimated depth alone."""
+    sub_d = np.ascontiguousarray(depth[::step, ::step])
+    su, sv = _rays(camera, step)
+    sub_pts = np.empty(sub_d.shape + (3,), dtype=np.float32)
+    np.multiply(sub_d, su, out=sub_pts[..., 0])
+    np.multiply(sub_d, sv, out=sub_pts[..., 1])
+    sub_pts[..., 2] = sub_d
+    return sub_pts
+
+
 def track_ground(depth: np.ndarray, camera: Camera, prior_plane: np.ndarray,
                  params: DCGDParams | RansacParams | None = None) -> GroundResult | None:
     """The floor of a frame in a stream, from the previous frame's plane: None where the
@@ -705,12 +722,7 @@ def track_ground(depth: np.ndarray, camera: Camera, prior_plane: np.ndarray,
     prior = np.asarray(prior_plane, dtype=np.float64)
     in_range = _in_range(depth, params)
     s = max(1, int(params.step))
-    sub_d = np.ascontiguousarray(depth[::s, ::s])
-    su, sv = _rays(camera, s)
-    sub_pts = np.empty(sub_d.shape + (3,), dtype=np.float32)
-    np.multiply(sub_d, su, out=sub_pts[..., 0])
-    np.multiply(sub_d, sv, out=sub_pts[..., 1])
-    sub_pts[..., 2] = sub_d
+    sub_pts = _sub_points(depth, camera, s)
     sub_valid = in_range[::s, ::s]
     if _check_plane(prior, params)[1]:
         return None
