@@ -172,6 +172,23 @@ def _place_stamp(
     return None
 
 
+def _height_level(obj: SceneObject) -> int:
+    """The height class clipped to 0..2 (np.clip on one number cost ~10 us here, 33 times a frame)."""
+    return min(max(int(obj.height_class), 0), 2)
+
+
+def _pin_shapes(mapper: PinMapper, objects: list[SceneObject]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each object's footprint polygon and centroid in fractional pin (row, col): one
+    :meth:`PinMapper.to_pin` call for all of them (the same numbers; ~20 us a call here)."""
+    if not objects:
+        return []
+    parts = [np.asarray(o.footprint_m, dtype=np.float64).reshape(-1, 2) for o in objects]
+    centres = np.asarray([np.asarray(o.centroid_m)[[0, 2]] for o in objects], dtype=np.float64)
+    rc = mapper.to_pin(np.concatenate([*parts, centres]))
+    ends = np.cumsum([len(p) for p in parts])
+    return [(rc[e - len(p) : e], rc[ends[-1] + i]) for i, (p, e) in enumerate(zip(parts, ends, strict=True))]
+
+
 def _apply_stamp(frame: np.ndarray, stamp: np.ndarray, centre: tuple[int, int]) -> None:
     h, w = stamp.shape
     r0, c0 = centre[0] - h // 2, centre[1] - w // 2
@@ -213,12 +230,10 @@ def synthesize_pins(
 
     placements: list[Placement] = []
     stamps: list[tuple[SceneObject, Placement, tuple[int, int]]] = []
-    for obj in objects:
-        level = LABEL_BASE + int(np.clip(obj.height_class, 0, 2))
-        rc_poly = mapper.to_pin(obj.footprint_m)
+    for obj, (rc_poly, centre_rc) in zip(objects, _pin_shapes(mapper, objects), strict=True):
+        level = LABEL_BASE + _height_level(obj)
         mask = np.zeros(frame.shape, dtype=np.uint8)
         _fill_polygon(mask, rc_poly)
-        centre_rc = mapper.to_pin(np.asarray(obj.centroid_m)[[0, 2]][None])[0]
         cr, cc = int(round(centre_rc[0])), int(round(centre_rc[1]))
         on_grid = 0 <= cr < device.rows and 0 <= cc < device.cols
         if on_grid:
@@ -249,7 +264,7 @@ def synthesize_pins(
     undrawn: list[tuple[SceneObject, np.ndarray]] = []
     stamps.sort(key=lambda s: -s[1].footprint_pins)
     for obj, place, centre, pins in stamps:
-        level = LABEL_BASE + (0 if obj.drop else int(np.clip(obj.height_class, 0, 2)))
+        level = LABEL_BASE + (0 if obj.drop else _height_level(obj))
         stamp = None if label_set is None else label_set.stamp(obj.semantic_class, level, obj.area_class)
         if stamp is None:
             place.warnings.append(f"label set has no label for {str(obj.semantic_class)!r}")
@@ -274,7 +289,7 @@ def synthesize_pins(
     # object without a class. Pins under a drawn label keep that label.
     for obj, pins in undrawn:
         if not obj.drop:
-            frame[pins & ~drawn & (frame == FOOTPRINT)] = LABEL_BASE + int(np.clip(obj.height_class, 0, 2))
+            frame[pins & ~drawn & (frame == FOOTPRINT)] = LABEL_BASE + _height_level(obj)
     return frame, placements
 
 
