@@ -8,10 +8,13 @@ docs/ARCHITECTURE.md and each one's time goes into ``scene["timing_ms"]``.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import functools
 import logging
 import math
+import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -91,6 +94,32 @@ LABEL_REASONS = (
     "stairs_without_treads",  # the network says stairs but no tread is seen one riser off the floor
     "wall",  # most of its pixels lie on a room wall (perception.walls) and it has no treads
 )
+
+
+# glibc's malloc gives freed memory back to the system when more than M_TRIM_THRESHOLD lies
+# free at the top of the heap, and maps blocks above M_MMAP_THRESHOLD afresh, so a frame's
+# large arrays (a VGA float32 plane is 1.2 MB, a cloud 3.7 MB) came back each frame as new
+# pages: 1,900-2,800 page faults a frame on the real Kinect frame (benchmarks/pipeline.py
+# --only-real), ~5.7 us each here (filling a fresh 1.2 MB array took 1.7 ms, a reused one
+# 0.09 ms). With these two limits raised a frame takes 1-16 faults and runs ~8 % faster
+# (81.5 / 79.9 against 87.9 / 85.8 ms median, alternating processes, this machine); the
+# process keeps what it freed, up to M_TRIM_KEEP at the heap's top, for the next frame
+# (peak memory unchanged: 424 MB either way). SEMSYNTH_KEEP_FREED_MEMORY=0 leaves malloc alone.
+M_MMAP_KEEP = 32 * 2**20  # blocks up to this from the heap (glibc's largest allowed value)
+M_TRIM_KEEP = 256 * 2**20  # freed memory kept at the heap's top before it is given back
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc malloc.h
+
+
+@functools.lru_cache(maxsize=1)
+def keep_freed_memory() -> bool:
+    """Raise glibc's trim and mmap thresholds (see M_TRIM_KEEP), once per process; True
+    when done. A no-op off Linux, or with SEMSYNTH_KEEP_FREED_MEMORY=0."""
+    if not sys.platform.startswith("linux") or os.environ.get("SEMSYNTH_KEEP_FREED_MEMORY", "1") == "0":
+        return False
+    mallopt = getattr(ctypes.CDLL(None), "mallopt", None)
+    if mallopt is None:
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, M_MMAP_KEEP)) and bool(mallopt(_M_TRIM_THRESHOLD, M_TRIM_KEEP))
 
 
 class StageClock:
@@ -182,6 +211,7 @@ class Pipeline:
             raise InputError(f"unknown segmentation method {segmentation!r} (fast or dbscan)")
         if mode not in ("semantic", "raw"):
             raise InputError(f"unknown mode {mode!r} (semantic or raw)")
+        keep_freed_memory()  # a frame's large arrays reuse the last frame's pages
         self.classifier = _resolve_classifier(classifier)
         if prob_threshold is None:
             calibrated = getattr(self.classifier, "threshold", None)

@@ -313,3 +313,29 @@ def test_a_segment_no_pin_shows_is_left_out_of_the_scene(geometric):
     assert [s["id"] for s in result.scene["segments"]] == list(range(len(result.scene["segments"])))
     assert result.segmentation.n_segments == len(result.segments) == len(result.labels) == len(result.objects)
     assert any("outside the pin area left out" in w for w in result.scene["warnings"])
+
+
+def test_freed_memory_is_kept_for_the_next_frame(monkeypatch):
+    """Pipeline raises glibc's trim and mmap thresholds once (pipeline.keep_freed_memory):
+    a frame's large arrays then reuse the last frame's pages instead of faulting in new
+    ones. SEMSYNTH_KEEP_FREED_MEMORY=0 leaves malloc alone."""
+    import resource
+    import sys
+
+    from semsynth.pipeline import keep_freed_memory
+
+    monkeypatch.setenv("SEMSYNTH_KEEP_FREED_MEMORY", "0")
+    assert keep_freed_memory.__wrapped__() is False
+    monkeypatch.delenv("SEMSYNTH_KEEP_FREED_MEMORY")
+    if not sys.platform.startswith("linux"):
+        return
+    assert keep_freed_memory.__wrapped__() is True
+    pipe = Pipeline(classifier=None)
+    depth = render(make_scene(seed=1, kind="room"), Camera.preset("kinect1"), Pose(1.1, 10.0, 0.0), noise=True,
+                   seed=1).depth
+    pipe.run(depth)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(3):
+        pipe.run(depth)
+    # without it: ~1,900-2,800 faults a frame on the real Kinect frame (a VGA plane alone is 300 pages)
+    assert (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 3 < 300
