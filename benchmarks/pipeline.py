@@ -112,7 +112,10 @@ def issue11(real: Path | None, repeats: int, large: bool = True) -> dict:
 def main() -> int:
     import torch
 
+    from semsynth.pipeline import keep_freed_memory
+
     torch.set_num_threads(1)
+    keep_freed_memory()  # as the semsynth command runs (semsynth.cli.main)
     ap = argparse.ArgumentParser(description=__doc__)
     shared = os.environ.get("SEMSYNTH_SHARED") or Path(__file__).resolve().parents[2] / "shared"
     default_real = Path(shared) / "data" / "real" / "kinect_chair_depth.png"

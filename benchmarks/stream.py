@@ -326,6 +326,9 @@ def markdown(s: dict, rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
+    from semsynth.pipeline import keep_freed_memory
+
+    keep_freed_memory()  # as the semsynth command runs (semsynth.cli.main)
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--speeds", type=float, nargs="+", default=[0.6, 1.0, 1.4])

@@ -81,6 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     configure_logging()
+    from semsynth.pipeline import keep_freed_memory
+
+    keep_freed_memory()  # the commands run frames in a loop: reuse the last frame's pages
     try:
         return int(args.func(args) or 0)
     except InputError as exc:

@@ -113,7 +113,11 @@ _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc malloc.h
 @functools.lru_cache(maxsize=1)
 def keep_freed_memory() -> bool:
     """Raise glibc's trim and mmap thresholds (see M_TRIM_KEEP), once per process; True
-    when done. A no-op off Linux, or with SEMSYNTH_KEEP_FREED_MEMORY=0."""
+    when done. A no-op off Linux, or with SEMSYNTH_KEEP_FREED_MEMORY=0.
+
+    It changes malloc for the whole process, so the library never calls it by itself: the
+    ``semsynth`` command and the speed benchmarks do, and a program that runs frames in a
+    loop (a study app, a robot node) may call it once at start-up."""
     if not sys.platform.startswith("linux") or os.environ.get("SEMSYNTH_KEEP_FREED_MEMORY", "1") == "0":
         return False
     mallopt = getattr(ctypes.CDLL(None), "mallopt", None)
@@ -211,7 +215,6 @@ class Pipeline:
             raise InputError(f"unknown segmentation method {segmentation!r} (fast or dbscan)")
         if mode not in ("semantic", "raw"):
             raise InputError(f"unknown mode {mode!r} (semantic or raw)")
-        keep_freed_memory()  # a frame's large arrays reuse the last frame's pages
         self.classifier = _resolve_classifier(classifier)
         if prob_threshold is None:
             calibrated = getattr(self.classifier, "threshold", None)

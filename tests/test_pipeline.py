@@ -316,7 +316,7 @@ def test_a_segment_no_pin_shows_is_left_out_of_the_scene(geometric):
 
 
 def test_freed_memory_is_kept_for_the_next_frame(monkeypatch):
-    """Pipeline raises glibc's trim and mmap thresholds once (pipeline.keep_freed_memory):
+    """keep_freed_memory raises glibc's trim and mmap thresholds once (the CLI calls it):
     a frame's large arrays then reuse the last frame's pages instead of faulting in new
     ones. SEMSYNTH_KEEP_FREED_MEMORY=0 leaves malloc alone."""
     import resource
@@ -330,7 +330,7 @@ def test_freed_memory_is_kept_for_the_next_frame(monkeypatch):
     if not sys.platform.startswith("linux"):
         return
     assert keep_freed_memory.__wrapped__() is True
-    pipe = Pipeline(classifier=None)
+    pipe = Pipeline(classifier=None)  # the library itself leaves malloc alone: called above
     depth = render(make_scene(seed=1, kind="room"), Camera.preset("kinect1"), Pose(1.1, 10.0, 0.0), noise=True,
                    seed=1).depth
     pipe.run(depth)
