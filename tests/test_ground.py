@@ -375,3 +375,78 @@ def test_tracked_floor_refuses_a_prior_far_from_the_frame():
     assert ground.track_ground(wf.frame.depth, CAM, low) is None
     with pytest.raises(InputError, match="camera"):
         ground.track_ground(wf.frame.depth[:100], CAM, off)
+
+
+def _design_room(seed: int, sensor: str):
+    """benchmarks/real_frames.py's rendered_room recipe (a furniture room, held-out styles, its
+    pose jitter and sensor model) for one of benchmarks/ground_rooms.py's design seeds."""
+    from semsynth.sim import SENSORS
+
+    spec = make_scene(seed, kind="furniture", furniture=True, styles="held_out")
+    rng = np.random.default_rng(seed)
+    base = spec.pose
+    pose = Pose(base.height_m + rng.uniform(-0.2, 0.2), base.pitch_deg + rng.uniform(-5, 5), rng.uniform(-3, 3))
+    cam = Camera.preset(sensor)
+    return cam, render(spec, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
+
+
+# A bathtub (its rim 0.51 m up) and a bed (its top 0.61 m up) filling the lower image, the floor
+# only beyond them and in a corner: before the raised-top test both were taken for the floor
+# (camera heights 0.575 and 0.645 m against the true 1.086 and 1.254 m).
+RAISED_ROOMS = [(950030, "realsense_d435"), (950035, "kinect2")]
+
+
+@pytest.mark.parametrize(("seed", "sensor"), RAISED_ROOMS, ids=["bathtub", "bed"])
+def test_a_raised_top_filling_the_lower_image_is_not_the_floor(seed, sensor):
+    cam, fr = _design_room(seed, sensor)
+    res = ground.detect_ground(cam.backproject(fr.depth), cam)
+    assert res.found and abs(res.pose.height_m - fr.pose.height_m) < 0.03
+    assert _angle(res.plane, fr.pose.floor_plane_cam()) < 1.5
+    # the top is a large level at a plausible camera height: without the test it wins
+    off = ground.DCGDParams(raised_side_share=1.01)  # no side can hold more than all of the level
+    old = ground.detect_ground(cam.backproject(fr.depth), cam, params=off)
+    assert old.found and old.pose.height_m < fr.pose.height_m - 0.4
+
+
+@pytest.mark.parametrize(("seed", "sensor"), RAISED_ROOMS, ids=["bathtub", "bed"])
+def test_the_tracked_floor_lets_go_of_a_raised_top(seed, sensor):
+    # a stream locked on the top (the old decision's plane) is refused and goes to the full
+    # detection, which finds the floor; the true floor as the prior is tracked
+    cam, fr = _design_room(seed, sensor)
+    off = ground.DCGDParams(raised_side_share=1.01)
+    wrong = ground.detect_ground(cam.backproject(fr.depth), cam, params=off).plane
+    assert ground.track_ground(fr.depth, cam, wrong) is None
+    true = np.asarray(fr.pose.floor_plane_cam())
+    tr = ground.track_ground(fr.depth, cam, true)
+    assert tr is not None and abs(tr.plane[3] - true[3]) < 0.03
+
+
+def test_raised_top_sides():
+    # a 2 x 2 m platform 0.45 m high, 1.5-3.5 m ahead of a camera 1.2 m up pitched 20 deg:
+    # its top is lined by the floor beyond it and on both sides; the floor is lined by nothing
+    # lower. A camera pitched 30 deg on a ledge over a drop as wide as the view (the lower
+    # floor 0.6 m down from 1.8 m on, across the whole image) has its floor lined on the far
+    # side only: it stays the floor, and the drop stays holes.
+    pose = Pose(1.2, 20.0, 0.0)
+    p = ground.DCGDParams()
+    scene = built_scene(prim.floor_with_hole((-6, 6, -1, 10), None), [(prim.box((2.0, 0.45, 2.0), 0.0, 2.5), "box")])
+    fr = render(scene, CAM, pose, noise=True, seed=2)
+    pts = CAM.backproject(fr.depth)
+    grid = (np.ascontiguousarray(pts[::2, ::2]), ground._in_range(pts[::2, ::2, 2], p))
+    floor = np.asarray(pose.floor_plane_cam())
+    top = floor.copy()
+    top[3] -= 0.45
+    assert ground._raised_top(grid, top, p, p.ransac_threshold_m)
+    assert not ground._raised_top(grid, floor, p, p.ransac_threshold_m)
+    ledge = built_scene(prim.floor_with_hole((-6, 6, -1, 1.8), None) + [prim.floor_rect(-6, 6, 1.8, 10, y=-0.6)])
+    pose = Pose(1.2, 30.0, 0.0)
+    floor = np.asarray(pose.floor_plane_cam())
+    fr = render(ledge, CAM, pose, noise=True, seed=2)
+    pts = CAM.backproject(fr.depth)
+    grid = (np.ascontiguousarray(pts[::2, ::2]), ground._in_range(pts[::2, ::2, 2], p))
+    assert not ground._raised_top(grid, floor, p, p.ransac_threshold_m)
+    res = ground.detect_ground(pts, CAM)
+    assert res.found and abs(res.pose.height_m - 1.2) < 0.02
+    with np.errstate(invalid="ignore"):
+        deep = res.in_range & (fr.points_ground[..., 1] < -0.3)
+    assert deep.sum() > 5000 and (res.hole_mask & deep).sum() >= 0.9 * deep.sum()

@@ -112,6 +112,20 @@ class _CommonParams:
     # above and below it (a wall seen at a known tilt spreads evenly over all levels).
     peak_offset_m: float = 0.10
     peak_ratio: float = 2.0
+    # A level lined by lower ground on two or more sides is a raised top (a bed, a bathtub
+    # rim, a table), not the floor (see _raised_top): a side counts when at least
+    # raised_side_share of the level's support lies on image lines (columns for the far and
+    # near sides, rows for the left and right) with raised_min_px or more pixels lower than
+    # below_m past the level's outermost pixel on that line. A floor is lined by lower
+    # ground on one side only, along a drop. Measured on benchmarks/ground_rooms.py's design
+    # rooms (seeds 950000-950119 and its 60 pit rooms 950500-950559, decimated grid, 2
+    # pixels): the true floor's largest side share 0.29 (a pit's near side seen by a level
+    # Kinect v1), its second side at most 0.15; the bed tops and the bathtub rim taken for
+    # the floor there had second sides of 0.74-0.99. raised_tries: levels tried in score
+    # order before the frame has no floor.
+    raised_side_share: float = 0.4
+    raised_min_px: int = 2
+    raised_tries: int = 3
     # The floor normal must be within this angle of the camera's up axis (-y): pitch
     # 45 deg plus roll 10 deg is about 46 deg, so 60 deg keeps walls (90 deg) out.
     max_tilt_deg: float = 60.0
@@ -248,13 +262,15 @@ def _lsq_plane(pts: np.ndarray, max_points: int = 20000) -> np.ndarray:
 
 
 def _ransac_plane(
-    pts: np.ndarray, p: _CommonParams, iterations: int, threshold: float, hyp_pts: np.ndarray | None = None
+    pts: np.ndarray, p: _CommonParams, iterations: int, threshold: float, hyp_pts: np.ndarray | None = None,
+    grid: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray | None:
     """Plane with the best score among normals within max_tilt of the camera's up axis.
 
     Hypotheses are drawn from ``hyp_pts`` (default: ``pts``) and all are scored against
     one random subset of ``pts`` at once. The winner is refined by least squares on its
-    inliers (two rounds).
+    inliers (two rounds). ``grid``: the decimated (points, valid) image; given, no level
+    and no returned plane is a raised top (:func:`_raised_top`): None instead.
     """
     n_pts = len(pts)
     if n_pts < 3:
@@ -291,7 +307,7 @@ def _ransac_plane(
     if scores[best] < 3:
         return None
     plane = _normalise_plane(normals[best], float(ds[best]))
-    level = _best_level(pts, normals[best], p, threshold)
+    level = _best_level(pts, normals[best], p, threshold, grid)
     if level is not None:
         plane = _normalise_plane(normals[best], level)
     for _ in range(2):
@@ -299,10 +315,13 @@ def _ransac_plane(
         if inl.sum() < 3:
             break
         plane = _lsq_plane(pts[inl])
+    if level is None and grid is not None and _raised_top(grid, plane, p, threshold):
+        return None  # the hypothesis kept without a plausible level is a raised top
     return plane
 
 
-def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: float) -> float | None:
+def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: float,
+                grid: tuple[np.ndarray, np.ndarray] | None = None) -> float | None:
     """Among the planes parallel to the winner, the best one at a plausible camera height.
 
     Every horizontal surface (floor, table tops, a bathtub's bottom, a pit's bottom)
@@ -313,21 +332,72 @@ def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: flo
     have (min_height_m-max_height_m). Measured here: a bathtub filling the lower image
     of a level camera at 0.9 m (sim "furniture" seed 3) won RANSAC with its bottom at
     an implied 0.33 m, the floor is the best level at a plausible height.
+
+    ``grid`` (the decimated (points, valid) image) given, a level that is a raised top
+    (:func:`_raised_top`: a bed or a bathtub filling the lower image, lower ground past it
+    on two sides) gives way to the next best, up to ``raised_tries`` levels; None when
+    they all are.
     """
     t = np.sort(-(pts @ n))  # implied camera heights, n pointing up (n_y < 0)
     levels = np.arange(p.min_height_m, p.max_height_m + 1e-9, 0.01)
     support = np.searchsorted(t, levels + threshold) - np.searchsorted(t, levels - threshold)
     below = t.size - np.searchsorted(t, levels + p.below_m)
     score = support - p.below_weight * below
+    off = int(round(p.peak_offset_m / 0.01))
     best = int(np.argmax(score))
+    if grid is not None:
+        for _ in range(max(1, p.raised_tries)):
+            if support[best] < max(3, 0.01 * t.size):
+                return None
+            if not _raised_top(grid, _normalise_plane(n, float(levels[best])), p, threshold):
+                break
+            score[max(0, best - off): best + off + 1] = -np.inf  # that surface, and its thickness
+            best = int(np.argmax(score))
+        else:
+            return None
     if support[best] < max(3, 0.01 * t.size):
         return None
     # a floor is a peak: a wall crossed by every level (known tilt, no floor) is not
-    off = int(round(p.peak_offset_m / 0.01))
     side = [support[i] for i in (best - off, best + off) if 0 <= i < support.size]
     if side and support[best] < p.peak_ratio * max(side):
         return None
     return float(levels[best])
+
+
+def _raised_top(grid: tuple[np.ndarray, np.ndarray], plane: np.ndarray, p: _CommonParams, threshold: float) -> bool:
+    """Whether the level ``plane`` is lined by lower ground on two or more sides: a raised top.
+
+    The floor can be seen below itself only through an opening or past a drop, so lower
+    ground lines it on one side at most (the far side past a stairwell's edge, the near
+    side where a pit's rim is out of view). A bed or a bathtub filling the lower image is
+    a large level at a plausible camera height too, but the ground around it is lower on
+    several sides: under its near edge (its front face and the floor before it), past its
+    far edge, beside it. On every image column (far and near sides) and row (left and
+    right) the pixels lower than ``below_m`` past the level's outermost pixel on that line
+    are counted; a side is lined when the lines with ``raised_min_px`` of them hold
+    ``raised_side_share`` of the level's pixels. ``grid``: the decimated (points, valid).
+    """
+    pts, valid = grid
+    h = pts.reshape(-1, 3) @ plane[:3].astype(np.float32) + np.float32(plane[3])
+    h = h.reshape(valid.shape)
+    with np.errstate(invalid="ignore"):
+        on = valid & (np.abs(h) < threshold)
+        low = valid & (h < -p.below_m)
+    n_on = int(np.count_nonzero(on))
+    if n_on == 0 or np.count_nonzero(low) < 2 * p.raised_min_px:  # (a floor seldom has any)
+        return False
+    sides = 0
+    for axis in (0, 1):  # along columns: far (top rows) and near sides; along rows: left, right
+        size = on.shape[axis]
+        idx = np.arange(size).reshape((-1, 1) if axis == 0 else (1, -1))
+        first = on.argmax(axis=axis)  # the level's outermost pixel on each line
+        last = size - 1 - np.flip(on, axis=axis).argmax(axis=axis)
+        first, last = np.expand_dims(first, axis), np.expand_dims(last, axis)
+        per_line = np.count_nonzero(on, axis=axis)
+        for past in (idx < first, idx > last):
+            lined = np.count_nonzero(low & past, axis=axis) >= p.raised_min_px
+            sides += int(per_line[lined].sum()) >= p.raised_side_share * n_on
+    return sides >= 2
 
 
 def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndarray:
@@ -573,7 +643,8 @@ def detect_ground(
         sub = pts[::s, ::s][in_range[::s, ::s]]
         if len(sub) > params.ransac_max_points:
             sub = sub[np.random.default_rng(params.seed).choice(len(sub), params.ransac_max_points, replace=False)]
-        level = _best_level(sub.astype(np.float64), known[:3], params, params.ransac_threshold_m)
+        level = _best_level(sub.astype(np.float64), known[:3], params, params.ransac_threshold_m,
+                            grid=(np.ascontiguousarray(pts[::s, ::s]), in_range[::s, ::s]))
         if level is None:
             warnings.append("no ground found: no floor level at the given pitch and roll")
             return GroundResult(empty, empty.copy(), None, None, True, False, method, warnings, in_range, None)
@@ -636,14 +707,15 @@ def detect_ground(
         cand_pts = np.take(grid.reshape(-1, 3), idx, axis=0)
         if len(cand_pts) < 3:
             return none_found("DCGD kept no floor candidates")
-        plane = _ransac_plane(cand_pts, params, params.ransac_iterations, params.ransac_threshold_m)
+        plane = _ransac_plane(cand_pts, params, params.ransac_iterations, params.ransac_threshold_m,
+                              grid=(sub_pts, sub_valid))
     else:
         # hypotheses from the lower part of the image, where a forward-looking camera
         # sees the floor; all points score them
         low = sub_valid.copy()
         low[: int(low.shape[0] * params.sample_from_row), :] = False
         plane = _ransac_plane(sub_pts[sub_valid], params, params.ransac_iterations, params.ransac_threshold_m,
-                              hyp_pts=sub_pts[low])
+                              hyp_pts=sub_pts[low], grid=(sub_pts, sub_valid))
     if plane is None:
         return none_found("no plane with an upward normal")
     est_pose, problems = _check_plane(plane, params)
@@ -732,7 +804,8 @@ def track_ground(depth: np.ndarray, camera: Camera, prior_plane: np.ndarray,
     cand = np.take(sub_pts.reshape(-1, 3), np.flatnonzero(near), axis=0)
     if len(cand) * s * s < params.min_ground_pixels:
         return None
-    plane = _ransac_plane(cand, params, params.ransac_iterations, params.ransac_threshold_m)
+    plane = _ransac_plane(cand, params, params.ransac_iterations, params.ransac_threshold_m,
+                          grid=(sub_pts, sub_valid))
     if plane is None:
         return None
     pose, problems = _check_plane(plane, params)
