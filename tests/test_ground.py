@@ -390,13 +390,16 @@ def _design_room(seed: int, sensor: str):
     return cam, render(spec, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
 
 
-# A bathtub (its rim 0.51 m up) and a bed (its top 0.61 m up) filling the lower image, the floor
-# only beyond them and in a corner: before the raised-top test both were taken for the floor
-# (camera heights 0.575 and 0.645 m against the true 1.086 and 1.254 m).
-RAISED_ROOMS = [(950030, "realsense_d435"), (950035, "kinect2")]
+# A bathtub (its rim 0.51 m up) and two beds (tops 0.61 and 0.54 m up) filling the lower image,
+# the floor only beyond them and in a corner: before the raised-top test all three were taken
+# for the floor (camera heights 0.575, 0.645 and 0.606 m against the true 1.086, 1.254 and
+# 1.144 m). The second bed's top lies 2.8 deg off the floor, which then spreads over the levels
+# along its normal: the floor is found by the search among the points below the top.
+RAISED_ROOMS = [(950030, "realsense_d435"), (950035, "kinect2"), (950192, "kinect1")]
+RAISED_IDS = ["bathtub", "bed", "bed-tilted"]
 
 
-@pytest.mark.parametrize(("seed", "sensor"), RAISED_ROOMS, ids=["bathtub", "bed"])
+@pytest.mark.parametrize(("seed", "sensor"), RAISED_ROOMS, ids=RAISED_IDS)
 def test_a_raised_top_filling_the_lower_image_is_not_the_floor(seed, sensor):
     cam, fr = _design_room(seed, sensor)
     res = ground.detect_ground(cam.backproject(fr.depth), cam)
@@ -408,7 +411,7 @@ def test_a_raised_top_filling_the_lower_image_is_not_the_floor(seed, sensor):
     assert old.found and old.pose.height_m < fr.pose.height_m - 0.4
 
 
-@pytest.mark.parametrize(("seed", "sensor"), RAISED_ROOMS, ids=["bathtub", "bed"])
+@pytest.mark.parametrize(("seed", "sensor"), RAISED_ROOMS, ids=RAISED_IDS)
 def test_the_tracked_floor_lets_go_of_a_raised_top(seed, sensor):
     # a stream locked on the top (the old decision's plane) is refused and goes to the full
     # detection, which finds the floor; the true floor as the prior is tracked
@@ -449,4 +452,23 @@ def test_raised_top_sides():
     assert res.found and abs(res.pose.height_m - 1.2) < 0.02
     with np.errstate(invalid="ignore"):
         deep = res.in_range & (fr.points_ground[..., 1] < -0.3)
+    assert deep.sum() > 5000 and (res.hole_mask & deep).sum() >= 0.9 * deep.sum()
+
+
+def test_a_pit_in_a_corner_of_the_view_stays_a_pit():
+    # a pit 0.5 m deep filling the far left of the view (x < 0.6 m, from 1.2 m ahead on) of a
+    # camera 1.2 m up pitched 45 deg lines the floor on two adjacent sides (far 0.54, left
+    # 0.21 of its pixels): not a raised top, the floor stays the floor and the pit holes
+    pose = Pose(1.2, 45.0, 0.0)
+    hole = (-6.0, 0.6, 1.2, 10.0)
+    fr = render(built_scene(prim.floor_with_hole((-6, 6, -1, 10), hole) + prim.pit(hole, 0.5)), CAM, pose,
+                noise=True, seed=2)
+    p = ground.DCGDParams()
+    pts = CAM.backproject(fr.depth)
+    grid = (np.ascontiguousarray(pts[::2, ::2]), ground._in_range(pts[::2, ::2, 2], p))
+    assert not ground._raised_top(grid, np.asarray(pose.floor_plane_cam()), p, p.ransac_threshold_m)
+    res = ground.detect_ground(pts, CAM)
+    assert res.found and abs(res.pose.height_m - 1.2) < 0.02
+    with np.errstate(invalid="ignore"):
+        deep = fr.hole_mask & res.in_range & (fr.points_ground[..., 1] < -0.15)
     assert deep.sum() > 5000 and (res.hole_mask & deep).sum() >= 0.9 * deep.sum()

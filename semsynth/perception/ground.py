@@ -112,18 +112,20 @@ class _CommonParams:
     # above and below it (a wall seen at a known tilt spreads evenly over all levels).
     peak_offset_m: float = 0.10
     peak_ratio: float = 2.0
-    # A level lined by lower ground on two or more sides is a raised top (a bed, a bathtub
-    # rim, a table), not the floor (see _raised_top): a side counts when at least
-    # raised_side_share of the level's support lies on image lines (columns for the far and
-    # near sides, rows for the left and right) with raised_min_px or more pixels lower than
-    # below_m past the level's outermost pixel on that line. A floor is lined by lower
-    # ground on one side only, along a drop. Measured on benchmarks/ground_rooms.py's design
-    # rooms (seeds 950000-950119 and its 60 pit rooms 950500-950559, decimated grid, 2
-    # pixels): the true floor's largest side share 0.29 (a pit's near side seen by a level
-    # Kinect v1), its second side at most 0.15; the bed tops and the bathtub rim taken for
-    # the floor there had second sides of 0.74-0.99. raised_tries: levels tried in score
-    # order before the frame has no floor.
-    raised_side_share: float = 0.4
+    # A level lined by lower ground on two opposite sides (near and far, or left and right)
+    # is a raised top (a bed, a bathtub rim, a table), not the floor (see _raised_top): a side
+    # counts when at least raised_side_share of the level's support lies on image lines
+    # (columns for the far and near sides, rows for the left and right) with raised_min_px or
+    # more pixels lower than below_m past the level's outermost pixel on that line. A floor
+    # is lined on one side, or on two adjacent ones, along a drop. Measured on
+    # benchmarks/ground_rooms.py's design rooms (seeds 950000-950359 and 60 pit rooms
+    # 950500-950559: 420 frames, decimated grid, 2 pixels): the true floor's largest side
+    # 0.29 (a pit's near side seen by a level Kinect v1), its second side at most 0.01; of
+    # the 9 raised tops taken for the floor there, 6 had opposite sides of 0.27-1.0 (the
+    # weaker of the two), the other 3 no opposite pair over 0.12. Pits in a corner of the
+    # view (tests) line the floor on adjacent sides with up to 0.54 and 0.26. raised_tries:
+    # levels tried in score order before the frame has no floor.
+    raised_side_share: float = 0.2
     raised_min_px: int = 2
     raised_tries: int = 3
     # The floor normal must be within this angle of the camera's up axis (-y): pitch
@@ -263,14 +265,15 @@ def _lsq_plane(pts: np.ndarray, max_points: int = 20000) -> np.ndarray:
 
 def _ransac_plane(
     pts: np.ndarray, p: _CommonParams, iterations: int, threshold: float, hyp_pts: np.ndarray | None = None,
-    grid: tuple[np.ndarray, np.ndarray] | None = None,
+    grid: tuple[np.ndarray, np.ndarray] | None = None, retry: bool = True,
 ) -> np.ndarray | None:
     """Plane with the best score among normals within max_tilt of the camera's up axis.
 
     Hypotheses are drawn from ``hyp_pts`` (default: ``pts``) and all are scored against
     one random subset of ``pts`` at once. The winner is refined by least squares on its
     inliers (two rounds). ``grid``: the decimated (points, valid) image; given, no level
-    and no returned plane is a raised top (:func:`_raised_top`): None instead.
+    and no returned plane is a raised top (:func:`_raised_top`): the search is repeated
+    once among the points below the top (``retry``), else None.
     """
     n_pts = len(pts)
     if n_pts < 3:
@@ -316,7 +319,14 @@ def _ransac_plane(
             break
         plane = _lsq_plane(pts[inl])
     if level is None and grid is not None and _raised_top(grid, plane, p, threshold):
-        return None  # the hypothesis kept without a plausible level is a raised top
+        # the winner lies on a raised top and no level below it along its normal holds
+        # (a top a few degrees off the floor spreads the floor over levels): the floor is
+        # below it, searched for once more among the points below the top
+        if not retry:
+            return None
+        top = _normalise_plane(normals[best], float(ds[best]))
+        under = pts[(pts @ top[:3] + top[3]) < -p.below_m]
+        return _ransac_plane(under, p, iterations, threshold, None, grid, retry=False)
     return plane
 
 
@@ -335,8 +345,8 @@ def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: flo
 
     ``grid`` (the decimated (points, valid) image) given, a level that is a raised top
     (:func:`_raised_top`: a bed or a bathtub filling the lower image, lower ground past it
-    on two sides) gives way to the next best, up to ``raised_tries`` levels; None when
-    they all are.
+    on opposite sides) gives way to the best level below it, up to ``raised_tries``
+    levels; None when they all are.
     """
     t = np.sort(-(pts @ n))  # implied camera heights, n pointing up (n_y < 0)
     levels = np.arange(p.min_height_m, p.max_height_m + 1e-9, 0.01)
@@ -351,7 +361,7 @@ def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: flo
                 return None
             if not _raised_top(grid, _normalise_plane(n, float(levels[best])), p, threshold):
                 break
-            score[max(0, best - off): best + off + 1] = -np.inf  # that surface, and its thickness
+            score[: best + off + 1] = -np.inf  # the floor lies below a raised top (and its thickness)
             best = int(np.argmax(score))
         else:
             return None
@@ -365,16 +375,17 @@ def _best_level(pts: np.ndarray, n: np.ndarray, p: _CommonParams, threshold: flo
 
 
 def _raised_top(grid: tuple[np.ndarray, np.ndarray], plane: np.ndarray, p: _CommonParams, threshold: float) -> bool:
-    """Whether the level ``plane`` is lined by lower ground on two or more sides: a raised top.
+    """Whether the level ``plane`` is lined by lower ground on two opposite sides: a raised top.
 
     The floor can be seen below itself only through an opening or past a drop, so lower
-    ground lines it on one side at most (the far side past a stairwell's edge, the near
-    side where a pit's rim is out of view). A bed or a bathtub filling the lower image is
-    a large level at a plausible camera height too, but the ground around it is lower on
-    several sides: under its near edge (its front face and the floor before it), past its
-    far edge, beside it. On every image column (far and near sides) and row (left and
-    right) the pixels lower than ``below_m`` past the level's outermost pixel on that line
-    are counted; a side is lined when the lines with ``raised_min_px`` of them hold
+    ground lines it on one side (the far side past a stairwell's edge, the near side where
+    a pit's rim is out of view) or on two adjacent ones (a pit or a stairwell in a corner of
+    the view), not on both sides of it. A bed or a bathtub filling the lower image is a
+    large level at a plausible camera height too, but the ground runs on past it: lower
+    under its near edge (its front face and the floor before it) and past its far edge, or
+    on its left and on its right. On every image column (far and near sides) and row (left
+    and right) the pixels lower than ``below_m`` past the level's outermost pixel on that
+    line are counted; a side is lined when the lines with ``raised_min_px`` of them hold
     ``raised_side_share`` of the level's pixels. ``grid``: the decimated (points, valid).
     """
     pts, valid = grid
@@ -386,7 +397,6 @@ def _raised_top(grid: tuple[np.ndarray, np.ndarray], plane: np.ndarray, p: _Comm
     n_on = int(np.count_nonzero(on))
     if n_on == 0 or np.count_nonzero(low) < 2 * p.raised_min_px:  # (a floor seldom has any)
         return False
-    sides = 0
     for axis in (0, 1):  # along columns: far (top rows) and near sides; along rows: left, right
         size = on.shape[axis]
         idx = np.arange(size).reshape((-1, 1) if axis == 0 else (1, -1))
@@ -394,10 +404,13 @@ def _raised_top(grid: tuple[np.ndarray, np.ndarray], plane: np.ndarray, p: _Comm
         last = size - 1 - np.flip(on, axis=axis).argmax(axis=axis)
         first, last = np.expand_dims(first, axis), np.expand_dims(last, axis)
         per_line = np.count_nonzero(on, axis=axis)
+        lined = 0
         for past in (idx < first, idx > last):
-            lined = np.count_nonzero(low & past, axis=axis) >= p.raised_min_px
-            sides += int(per_line[lined].sum()) >= p.raised_side_share * n_on
-    return sides >= 2
+            line_ok = np.count_nonzero(low & past, axis=axis) >= p.raised_min_px
+            lined += int(per_line[line_ok].sum()) >= p.raised_side_share * n_on
+        if lined == 2:  # both opposite sides: the ground runs on past the level
+            return True
+    return False
 
 
 def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndarray:
