@@ -23,7 +23,9 @@ DCGD (Zatout et al. 2019, the seed paper's ground detector), vectorised:
    points far below a hypothesis counting against it) fixes the floor's orientation;
    among the planes parallel to it the level with the best support at a plausible
    camera height (0.5-2.5 m) is the floor (a large table top, a bathtub's bottom or a
-   pit's bottom share the orientation); a least-squares fit on the pixels near it gives
+   pit's bottom share the orientation), unless lower ground lines it on two opposite
+   sides in the image (a bed or a bathtub filling the lower image: the ground runs on
+   past it; see _raised_top); a least-squares fit on the pixels near it gives
    camera height, pitch and roll (:meth:`semsynth.perception.camera.Pose.from_floor_plane`).
 
 The RANSAC baseline runs step 5 on all points instead of the DCGD candidates, with its
@@ -40,10 +42,12 @@ height is NaN (pitch and roll known) gets only its height estimated. When no flo
 found the result has no pose and no plane; the rejected estimate is named in the
 warning.
 
-Known limit (measured on 60 random sim frames: 4 cases): a box top filling most of the
-lower image with little floor beside it can win over the floor, since from one frame
-it is a large horizontal plane at a plausible camera height; the floor beside it then
-shows as a drop (a false alarm rather than a missed drop: see below_weight).
+Known limit (benchmarks/ground_rooms.py, design rooms 950000-950359: 3 of 360 frames, 2
+of them with under 1,700 floor pixels in view): a raised top that fills the lower image
+out to its borders, with the floor seen past one side only (or two adjacent ones), still
+wins: from one frame it is a camera standing at a drop, and taking the lower level then
+would erase a real drop (pits and stairs down stay holes: see below_weight). The floor
+around it then shows as a drop (a false alarm rather than a missed drop).
 """
 
 from __future__ import annotations
