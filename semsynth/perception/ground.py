@@ -126,9 +126,10 @@ class _CommonParams:
     # 950500-950559: 420 frames, decimated grid, 2 pixels): the true floor's largest side
     # 0.29 (a pit's near side seen by a level Kinect v1), its second side at most 0.01; of
     # the 9 raised tops taken for the floor there, 6 had opposite sides of 0.27-1.0 (the
-    # weaker of the two), the other 3 no opposite pair over 0.12. Pits in a corner of the
-    # view (tests) line the floor on adjacent sides with up to 0.54 and 0.26. raised_tries:
-    # levels tried in score order before the frame has no floor.
+    # weaker of the two), the other 3 no opposite pair over 0.12. Nine pits 0.3-1.0 m deep
+    # in a corner of the view (camera 1.2 m up, pitched 20-45 deg; one is a test) line the
+    # floor on adjacent sides with up to 0.54 (far) and 0.26 (left). raised_tries: levels
+    # tried, each below the last one rejected, before the frame has no floor.
     raised_side_share: float = 0.2
     raised_min_px: int = 2
     raised_tries: int = 3
