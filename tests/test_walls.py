@@ -148,3 +148,57 @@ def test_a_wall_with_the_floor_before_it_stays_a_wall():
     pts = res.ground.pose.to_ground(CAM.backproject(res.depth))
     occ = res.ground.occupied() & np.isfinite(pts[..., 1])
     assert wall_mask(pts, occ, floor=res.ground.mask)[frame.instance == 0].mean() > 0.8
+
+
+def _plain_wall_mask(points_g, occupied, seed=0, floor=None):
+    """wall_mask as it was written first (interleaved gathers, strided channels): the
+    reference the faster one must match bit for bit."""
+    from semsynth.perception import walls as w
+
+    mask = np.zeros(occupied.shape, dtype=bool)
+    s = w.SUB_STEP
+    sub = points_g[::s, ::s][occupied[::s, ::s]]
+    high = sub[sub[:, 1] > w.MIN_WALL_Y_M][:, [0, 2]].astype(np.float64)
+    if len(high) < w.MIN_WALL_POINTS // (s * s):
+        return mask
+    rng = np.random.default_rng(seed)
+    if len(high) > w.MAX_SAMPLE:
+        high = high[rng.choice(len(high), w.MAX_SAMPLE, replace=False)]
+    xz_s = sub[:, [0, 2]].astype(np.float64)
+    xz_f = None
+    if floor is not None:
+        sub_floor = floor[::s, ::s] & np.isfinite(points_g[::s, ::s, 0])
+        if sub_floor.any():
+            xz_f = points_g[::s, ::s][sub_floor][:, [0, 2]].astype(np.float64)
+    for n, c in w._lines(high, rng, w.MIN_WALL_POINTS // (s * s)):
+        if c < 0:
+            n, c = -n, -c
+        if np.mean(xz_s @ n - c > w.WALL_BAND_M) > w.MAX_BEYOND:
+            continue
+        if xz_f is not None and np.mean(xz_f @ n - c > w.WALL_BAND_M) > w.MAX_FLOOR_BEYOND:
+            continue
+        with np.errstate(invalid="ignore"):
+            d = np.abs(points_g[..., 0] * np.float32(n[0]) + points_g[..., 2] * np.float32(n[1]) - np.float32(c))
+        mask |= d <= np.float32(w.WALL_BAND_M)
+    return mask & occupied
+
+
+def test_wall_mask_is_the_plain_one(real_depth_path):
+    """Speed (#11 item 8) without a changed output: contiguous planes instead of interleaved
+    gathers give the same mask, with and without the floor test."""
+    from semsynth.io.depthio import load_depth
+
+    k1 = Camera.preset("kinect1")
+    frames = [(k1, load_depth(real_depth_path, k1)),
+              (CAM, _frame([prim.box_between((-2.5, 0.0, 3.0), (2.5, 2.6, 3.1)),
+                            prim.box_between((-1.0, 0.0, 2.15), (0.6, 0.85, 3.0))]).depth)]
+    walls = 0
+    for cam, depth in frames:
+        res = Pipeline(camera=cam, classifier=None).run(depth)
+        pts = res.ground.pose.to_ground(cam.backproject(res.depth))
+        occ = res.ground.occupied() & np.isfinite(pts[..., 1])
+        for floor in (res.ground.mask, None):
+            got = wall_mask(pts, occ, floor=floor)
+            np.testing.assert_array_equal(got, _plain_wall_mask(pts, occ, floor=floor))
+            walls += int(got.sum())
+    assert walls > 0  # the frames hold walls: the lines' pass was compared, not only empty masks

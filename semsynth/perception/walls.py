@@ -102,21 +102,24 @@ def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0,
     sub_occ = np.ascontiguousarray(occupied[::SUB_STEP, ::SUB_STEP])
     if not sub_occ.any():
         return mask
-    sub = np.ascontiguousarray(points_g[::SUB_STEP, ::SUB_STEP])[sub_occ]  # strided gathers are slow
-    high = sub[sub[:, 1] > MIN_WALL_Y_M][:, [0, 2]].astype(np.float64)
+    # the sub-grid's coordinates as contiguous planes: a 2-D mask picks from a plane ~4 x
+    # faster than whole (x, y, z) rows from the interleaved cloud (0.7 ms on the real Kinect
+    # frame, measured here); the same points in the same order
+    sx, sy, sz = (np.ascontiguousarray(points_g[::SUB_STEP, ::SUB_STEP, c]) for c in range(3))
+    sub_y = sy[sub_occ]
+    xz_s = np.stack([sx[sub_occ], sz[sub_occ]], axis=1).astype(np.float64)
+    high = xz_s[sub_y > MIN_WALL_Y_M]
     if len(high) < MIN_WALL_POINTS // (SUB_STEP * SUB_STEP):
         return mask
     rng = np.random.default_rng(seed)
     if len(high) > MAX_SAMPLE:
         high = high[rng.choice(len(high), MAX_SAMPLE, replace=False)]
-    xz_s = sub[:, [0, 2]].astype(np.float64)
     xz_f = None
     if floor is not None:
-        sub_floor = np.ascontiguousarray(floor[::SUB_STEP, ::SUB_STEP]) & \
-            np.isfinite(np.ascontiguousarray(points_g[::SUB_STEP, ::SUB_STEP, 0]))
+        sub_floor = np.ascontiguousarray(floor[::SUB_STEP, ::SUB_STEP]) & np.isfinite(sx)
         if sub_floor.any():
-            xz_f = np.ascontiguousarray(points_g[::SUB_STEP, ::SUB_STEP])[sub_floor][:, [0, 2]].astype(np.float64)
-    x, z = points_g[..., 0], points_g[..., 2]
+            xz_f = np.stack([sx[sub_floor], sz[sub_floor]], axis=1).astype(np.float64)
+    x = z = None  # contiguous x and z planes, made when a line is kept (strided: ~5 x slower a pass)
     d = np.empty(occupied.shape, dtype=np.float32)  # one buffer for every line's distances
     t = np.empty_like(d)
     for n, c in _lines(high, rng, MIN_WALL_POINTS // (SUB_STEP * SUB_STEP)):
@@ -127,6 +130,8 @@ def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0,
             continue  # things behind it: a cupboard's front, not the room's wall
         if xz_f is not None and np.mean(xz_f @ n - c > WALL_BAND_M) > MAX_FLOOR_BEYOND:
             continue  # the floor runs on behind it: a front standing in the room
+        if x is None:
+            x, z = np.ascontiguousarray(points_g[..., 0]), np.ascontiguousarray(points_g[..., 2])
         with np.errstate(invalid="ignore"):
             # |x n0 + z n1 - c| <= WALL_BAND_M, the same float32 operations in place
             np.multiply(x, np.float32(n[0]), out=d)
