@@ -237,3 +237,35 @@ def test_join_components_numbers_as_scipy_does(n, edges):
     want_n, want = connected_components(coo_matrix((np.ones(len(edges)), (ea, ec)), shape=(n, n)), directed=False)
     got_n, got = segment._join_components(n, ea, ec)
     assert got_n == want_n and np.array_equal(got, want)
+
+
+def test_edge_pixels_are_the_plain_per_pixel_ones():
+    """Speed (#11 item 8): the depth-edge pixels read block by block from a view are the
+    per-pixel gather's (the same pixels, order and float32 distances)."""
+    import cv2
+
+    from semsynth.perception.segment import _edge_pixels
+
+    rng = np.random.default_rng(5)
+    b, hb, wb = 4, 30, 40
+    pp = rng.normal(0.0, 0.2, (hb * b, wb * b, 3)).astype(np.float32)
+    pp[:, wb * b // 2:, 2] += np.float32(1.0)  # a depth edge down the middle
+    oo = (rng.random((hb * b, wb * b)) > 0.2).astype(np.float32)
+    pp *= oo[..., None]
+    frac = cv2.resize(oo, (wb, hb), interpolation=cv2.INTER_AREA)
+    with np.errstate(invalid="ignore"):
+        rep = cv2.resize(pp, (wb, hb), interpolation=cv2.INTER_AREA) / frac[..., None]
+    label = rng.integers(-1, 5, (hb, wb)).astype(np.int32)
+    bi, bj = np.nonzero(rng.random((hb, wb)) > 0.5)
+    (rows, cols), gone = _edge_pixels(pp, oo, rep, label, bi, bj, b, 0.1)
+    # the plain version: every pixel of those blocks gathered one by one
+    off = np.arange(b)
+    rr = np.broadcast_to(bi[:, None, None] * b + off[None, :, None], (bi.size, b, b)).ravel()
+    cc = np.broadcast_to(bj[:, None, None] * b + off[None, None, :], (bi.size, b, b)).ravel()
+    d2 = ((pp[rr, cc] - np.repeat(rep[bi, bj], b * b, axis=0)) ** 2).sum(axis=1)
+    far = (d2 >= np.float32(0.1 ** 2)) & (oo[rr, cc] > 0)
+    want_gone = np.repeat(label[bi, bj], b * b)[far]
+    assert far.sum() > 100  # the edge put pixels far from their block means
+    np.testing.assert_array_equal(rows, rr[far])
+    np.testing.assert_array_equal(cols, cc[far])
+    np.testing.assert_array_equal(gone, want_gone[want_gone >= 0])

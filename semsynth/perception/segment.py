@@ -287,15 +287,7 @@ def _fast_blocks(
         bi, bj = np.nonzero(var > np.float32((p.pixel_eps_m / 2) ** 2))
     far_px = none
     if bi.size:
-        off = np.arange(b)
-        rr = np.broadcast_to(bi[:, None, None] * b + off[None, :, None], (bi.size, b, b)).ravel()
-        cc = np.broadcast_to(bj[:, None, None] * b + off[None, None, :], (bi.size, b, b)).ravel()
-        centre = np.repeat(rep[bi, bj], b * b, axis=0)
-        d2 = ((pp[rr, cc] - centre) ** 2).sum(axis=1)
-        far = (d2 >= np.float32(p.pixel_eps_m ** 2)) & (oo[rr, cc] > 0)
-        far_px = (rr[far], cc[far])
-        gone = np.repeat(block_label[bi, bj], b * b)[far]  # each far pixel's block label
-        gone = gone[gone >= 0]
+        far_px, gone = _edge_pixels(pp, oo, rep, block_label, bi, bj, b, p.pixel_eps_m)
         if gone.size:
             counts -= np.bincount(gone, minlength=k)[:k]
     # block sizes decided the order and the minimum; renumber by the exact counts if
@@ -309,6 +301,31 @@ def _fast_blocks(
         k = int(order.size)
         counts = counts[order]
     return _Blocks(block_label, k, counts, far_px, b)
+
+
+def _edge_pixels(
+    pp: np.ndarray, oo: np.ndarray, rep: np.ndarray, block_label: np.ndarray, bi: np.ndarray, bj: np.ndarray,
+    b: int, pixel_eps_m: float,
+) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
+    """In the blocks (bi, bj) that straddle a depth edge: the occupied pixels at least
+    ``pixel_eps_m`` from their block's mean (rows, columns: C order, block by block) and
+    each one's block label (those >= 0: the segment it leaves).
+
+    The blocks are read whole from a (hb, b, wb, b, 3) view of the padded cloud: a block's
+    rows are b contiguous points, against one gather per pixel (~4 x slower on the real
+    Kinect frame's edge blocks, measured here); the same float32 differences and sums."""
+    hb, wb = rep.shape[:2]
+    blocks = pp.reshape(hb, b, wb, b, 3)[bi, :, bj]  # (n, b, b, 3): row offset, column offset
+    diff = blocks - rep[bi, bj][:, None, None, :]
+    # the sum over x, y, z as numpy sums three float32 values, ((x + y) + z), without its
+    # slow reduction over an axis of three
+    d2 = diff[..., 0] ** 2
+    d2 += diff[..., 1] ** 2
+    d2 += diff[..., 2] ** 2
+    far = (d2 >= np.float32(pixel_eps_m ** 2)) & (oo.reshape(hb, b, wb, b)[bi, :, bj] > 0)
+    n, r, c = np.nonzero(far)
+    gone = block_label[bi, bj][n]
+    return (bi[n] * b + r, bj[n] * b + c), gone[gone >= 0]
 
 
 def _dbscan(points: np.ndarray, occ: np.ndarray, p: SegmentParams) -> np.ndarray:
