@@ -77,3 +77,40 @@ def test_a_small_thing_at_the_foot_of_a_tall_face_keeps_its_own_segment():
     frame, res = _run([cabinet, stool])
     assert _segments_on(res, frame, 1) == 1
     assert _segments_on(res, frame, 0) >= 1
+
+
+def _plain_point_to_edges(p, poly):
+    """The (m, k, 2) form the per-coordinate one replaces."""
+    a = poly.astype(np.float64)
+    d = np.concatenate([a[1:], a[:1]]) - a
+    rel = p.astype(np.float64)[:, None, :] - a[None, :, :]
+    t = np.clip((rel * d).sum(axis=2) / np.maximum((d * d).sum(axis=1), 1e-18), 0.0, 1.0)
+    return float(np.sqrt(((rel - t[..., None] * d) ** 2).sum(axis=2).min()))
+
+
+def test_the_gap_tests_are_the_plain_ones():
+    """Speed (#11 item 8): the hulls' made-once edges and the box gaps of every pair at once
+    give the pair-by-pair numbers bit for bit (they order the candidates a piece joins)."""
+    import cv2
+
+    from semsynth.perception.merge import _box_gaps, _distance, _overlap, _Poly
+
+    rng = np.random.default_rng(3)
+    hulls = []
+    for _ in range(40):
+        c, r = rng.uniform(-2, 2, 2), rng.uniform(0.05, 0.6)
+        pts = (c + r * rng.normal(size=(30, 2))).astype(np.float32)
+        hulls.append(cv2.convexHull(pts).reshape(-1, 2))
+    boxes = np.array([(*h.min(axis=0), *h.max(axis=0)) for h in hulls], dtype=np.float32)
+    gaps = _box_gaps(boxes)
+    touching = 0
+    for i, a in enumerate(hulls):
+        for j, b in enumerate(hulls):
+            gx = max(boxes[i, 0] - boxes[j, 2], boxes[j, 0] - boxes[i, 2], 0.0)
+            gz = max(boxes[i, 1] - boxes[j, 3], boxes[j, 1] - boxes[i, 3], 0.0)
+            assert float(gaps[i, j]) == float(np.hypot(gx, gz))
+            want = 0.0 if _overlap(a, b) > 0 else min(_plain_point_to_edges(a, b), _plain_point_to_edges(b, a))
+            got = _distance(_Poly.of(a), _Poly.of(b))
+            assert got == want
+            touching += 0.0 < got < 0.05
+    assert touching > 0  # pairs in the range the merge reads exactly (a gap under TOUCH_M)

@@ -153,31 +153,60 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> float:
     return float(inter)
 
 
-def _point_to_edges(p: np.ndarray, poly: np.ndarray) -> float:
-    """Smallest distance from any point of ``p`` (m, 2) to the closed polyline ``poly`` (k, 2)."""
-    a = poly.astype(np.float64)
-    d = np.concatenate([a[1:], a[:1]]) - a  # each edge: the next vertex less this one
-    rel = p.astype(np.float64)[:, None, :] - a[None, :, :]
-    t = np.clip((rel * d).sum(axis=2) / np.maximum((d * d).sum(axis=1), 1e-18), 0.0, 1.0)
-    return float(np.sqrt(((rel - t[..., None] * d) ** 2).sum(axis=2).min()))
+@dataclass(frozen=True)
+class _Poly:
+    """A footprint hull with what the gap tests need of it, made once per segment (a hull
+    meets up to every other segment: the real Kinect frame's 11 segments make ~80 pairs,
+    and on hulls of ~10-15 vertices the per-call set-up was most of the cost)."""
+
+    v: np.ndarray  # (k, 2) float32 vertices, for cv2
+    x: np.ndarray  # float64 vertex coordinates
+    y: np.ndarray
+    dx: np.ndarray  # each edge: the next vertex less this one
+    dy: np.ndarray
+    dd: np.ndarray  # squared edge lengths, at least 1e-18 (a zero edge divides by that)
+
+    @classmethod
+    def of(cls, hull: np.ndarray) -> _Poly:
+        a = hull.astype(np.float64)
+        x, y = a[:, 0], a[:, 1]
+        dx = np.concatenate([x[1:], x[:1]]) - x
+        dy = np.concatenate([y[1:], y[:1]]) - y
+        return cls(hull, x, y, dx, dy, np.maximum(dx * dx + dy * dy, 1e-18))
 
 
-def _distance(a: np.ndarray, b: np.ndarray) -> float:
+def _point_to_edges(p: _Poly, poly: _Poly) -> float:
+    """Smallest distance from any vertex of ``p`` to the closed polyline ``poly``.
+
+    Written per coordinate: numpy sums two values along an axis as x + y, so these are the
+    float64 operations of the (m, k, 2) form, ``clip(sum(rel * d) / |d|^2, 0, 1)``, without
+    its reductions over an axis of two; the vertices, edges and squared lengths come made."""
+    rx, ry = p.x[:, None] - poly.x, p.y[:, None] - poly.y  # (m, k): from each vertex to each point
+    t = np.minimum(np.maximum((rx * poly.dx + ry * poly.dy) / poly.dd, 0.0), 1.0)
+    ex, ey = rx - t * poly.dx, ry - t * poly.dy
+    return float(np.sqrt((ex * ex + ey * ey).min()))
+
+
+def _distance(a: _Poly, b: _Poly) -> float:
     """Gap between two convex footprints (0 when they overlap): for convex polygons the
     nearest points include a vertex of one of them."""
-    if len(a) == 0 or len(b) == 0:
+    if len(a.v) == 0 or len(b.v) == 0:
         return np.inf
-    if len(a) >= 3 and len(b) >= 3 and _overlap(a, b) > 0:
+    if len(a.v) >= 3 and len(b.v) >= 3 and _overlap(a.v, b.v) > 0:
         return 0.0
     return min(_point_to_edges(a, b), _point_to_edges(b, a))
 
 
-def _box_gap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> float:
-    """Lower bound of the gap between two footprints: the gap of their bounding boxes
-    (x0, z0, x1, z1)."""
-    gx = max(a[0] - b[2], b[0] - a[2], 0.0)
-    gz = max(a[1] - b[3], b[1] - a[3], 0.0)
-    return float(np.hypot(gx, gz))
+def _box_gaps(boxes: np.ndarray) -> np.ndarray:
+    """Lower bounds of the gaps between footprints: the gaps of their bounding boxes (n, 4:
+    x0, z0, x1, z1; float32), every pair at once, [i, j] for boxes i and j. The float32
+    differences and hypot of the pair-by-pair form ``hypot(max(a0 - b2, b0 - a2, 0), ...)``
+    (one call for the ~80 pairs of the real Kinect frame, against ~10 us a pair)."""
+    a, b = boxes[:, None, :], boxes[None, :, :]
+    zero = np.float32(0.0)
+    gx = np.maximum(np.maximum(a[..., 0] - b[..., 2], b[..., 0] - a[..., 2]), zero)
+    gz = np.maximum(np.maximum(a[..., 1] - b[..., 3], b[..., 1] - a[..., 3]), zero)
+    return np.hypot(gx, gz)
 
 
 def _stacked(a: SegmentFeatures, b: SegmentFeatures) -> bool:
@@ -256,10 +285,15 @@ def merge_pieces(
     live = [s for s in segments if s.id not in keep and s.id not in drop]
     hulls = {s.id: _hull(s) for s in live}
     areas = {s.id: _area(hulls[s.id]) for s in live}
-    boxes = {k: (*h.min(axis=0), *h.max(axis=0)) if len(h) else (0.0, 0.0, 0.0, 0.0) for k, h in hulls.items()}
+    polys = {s.id: _Poly.of(hulls[s.id]) for s in live}
     merged = 0
     # each piece, smallest last, joins the larger piece it overlaps most (then the nearest)
     live.sort(key=lambda s: -s.n_points)
+    box = np.zeros((len(live), 4), dtype=np.float32)  # an empty hull's box is never read
+    for i, s in enumerate(live):
+        if len(hulls[s.id]):
+            box[i] = (*hulls[s.id].min(axis=0), *hulls[s.id].max(axis=0))
+    box_gap = _box_gaps(box)
     flights: dict[int, bool] = {}
 
     def _is_flight(f: SegmentFeatures) -> bool:
@@ -270,9 +304,9 @@ def merge_pieces(
 
     for j, b in enumerate(live):
         hb, best = hulls[b.id], None
-        for a in live[:j]:
+        for i, a in enumerate(live[:j]):
             ha = hulls[a.id]
-            if len(ha) == 0 or len(hb) == 0 or _box_gap(boxes[a.id], boxes[b.id]) > max(TOUCH_M, FLIGHT_GAP_M):
+            if len(ha) == 0 or len(hb) == 0 or box_gap[i, j] > max(TOUCH_M, FLIGHT_GAP_M):
                 continue
             small, large = sorted((areas[a.id], areas[b.id]))
             ov = _overlap(ha, hb) / small if small > 0 else 0.0
@@ -281,18 +315,18 @@ def merge_pieces(
             tiny = areas[b.id] < SMALL_AREA_M2 and (b.height_m - b.min_y_m) >= np.sqrt(areas[b.id])
             like = small >= LIKE_SIZED * large
             join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b)))
-            dist = _distance(ha, hb) if not join and tiny else None  # computed once per pair
+            dist = _distance(polys[a.id], polys[b.id]) if not join and tiny else None  # computed once per pair
             gap = 0.0 if join else (dist if dist is not None else np.inf)
             if not join and gap <= TOUCH_M and not _part_of(a, b):
                 gap = np.inf  # beside it, not under its top nor on it: an object of its own
             if not join and gap > TOUCH_M and b.min_y_m >= LIFT_M and \
-                    (dist if dist is not None else _distance(ha, hb)) <= FLIGHT_GAP_M:
+                    (dist if dist is not None else _distance(polys[a.id], polys[b.id])) <= FLIGHT_GAP_M:
                 # the steps of one flight: a piece off the floor, beyond and above a flight's
                 # treads, that its footprint reaches, is the flight's upper part
                 join = _beyond(a, b) and _is_flight(a)
                 gap = 0.0 if join else np.inf
             if not join and gap > TOUCH_M and a.min_y_m >= LIFT_M and \
-                    (dist if dist is not None else _distance(ha, hb)) <= FLIGHT_GAP_M:
+                    (dist if dist is not None else _distance(polys[a.id], polys[b.id])) <= FLIGHT_GAP_M:
                 # or the flight is the smaller piece: its upper part, seen whole past the last
                 # riser the view shows, came out larger (rendered room 960056, RealSense: the
                 # flight's upper half labelled on its own, below the threshold)
