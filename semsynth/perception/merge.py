@@ -37,6 +37,7 @@ import cv2
 import numpy as np
 
 from semsynth.perception.features import FeatureThresholds, SegmentFeatures, footprint, size_class
+from semsynth.perception.quantile import median, percentile
 from semsynth.perception.segment import Segmentation
 from semsynth.perception.stairs import RISER_M, find_treads
 
@@ -130,7 +131,7 @@ def join_features(parts: list[SegmentFeatures], new_id: int, t: FeatureThreshold
     points = np.concatenate(pts).astype(np.float32, copy=False)
     # height: the percentile over those points, which stand for the pieces in proportion
     # to their true counts (as compute_features takes it over its strided subset)
-    height = float(np.percentile(points[:, 1], t.height_percentile))
+    height = float(percentile(points[:, 1], t.height_percentile))
     return SegmentFeatures(
         id=new_id, n_points=int(n.sum()), height_m=height, min_y_m=min(f.min_y_m for f in parts), area_m2=area,
         footprint_m=hull, centroid_m=centroid, height_class=size_class(height, t.height_m),
@@ -237,19 +238,19 @@ def _part_of(a: SegmentFeatures, b: SegmentFeatures) -> bool:
         return False
     y = np.asarray(a.points)[over, 1]
     apart = np.maximum(np.maximum(b.min_y_m - y, y - b.height_m), 0.0)
-    if float(np.percentile(apart, 5)) <= CONTINUOUS_M:
+    if float(percentile(apart, 5)) <= CONTINUOUS_M:
         return True
     # the same face: the other's points over the piece lie as far from the camera as the
     # piece (a shelf unit's or wardrobe's front that the image cut in two; see SAME_FACE_M)
     pa = np.asarray(a.points)[over]
     pb = np.asarray(b.points)
-    if abs(float(np.median(np.hypot(pa[:, 0], pa[:, 2]))) - float(np.median(np.hypot(pb[:, 0], pb[:, 2])))) \
+    if abs(float(median(np.hypot(pa[:, 0], pa[:, 2]))) - float(median(np.hypot(pb[:, 0], pb[:, 2])))) \
             <= SAME_FACE_M:
         return True
     y = y[y > b.height_m - STACK_SLACK_M]
     if len(y) == 0:
         return False
-    lo, hi = np.percentile(y, [10, 90])
+    lo, hi = percentile(y, [10, 90])
     return bool(hi - lo <= TOP_SPREAD_M)
 
 

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from semsynth.perception.quantile import median, percentile
+
 RISER_M = (0.10, 0.23)
 RUN_M = (0.15, 0.60)
 RISER_SPREAD = 1.35  # largest / smallest riser of one flight
@@ -296,8 +298,8 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
         xz = pts[sel][:, [0, 2]]
         centres.append(tuple(float(c) for c in xz.mean(axis=0)))
         dist = np.hypot(xz[:, 0], xz[:, 1])
-        edges.append(float(np.percentile(dist, 10)))
-        middles.append(float(np.median(dist)))
+        edges.append(float(percentile(dist, 10)))
+        middles.append(float(median(dist)))
     # a turning flight (L-shaped, winders) runs across the view: then its treads' centres
     # move on while their near edges do not; either shift counts. Also for the upper bound:
     # a flight's last tread runs out onto a landing or the floor below, whose centre lies far
@@ -324,7 +326,7 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
         width = 0.0
         for v in best:
             proj = pts[np.abs(y - v) <= LEVEL_BAND_M][:, [0, 2]] @ across
-            width = max(width, float(np.percentile(proj, 95) - np.percentile(proj, 5)))
+            width = max(width, float(percentile(proj, 95) - percentile(proj, 5)))
         if width < MIN_STAIRWELL_WIDTH_M:
             return Treads(tuple(best), tuple(centres), why=f"stairwell {width:.2f} m wide", riser_m=riser,
                           first_step=first)

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from semsynth.perception.quantile import percentile
+
 # Points this high above the floor are structure or tall furniture: above every table,
 # chair, sofa, bed and dresser of the shape generators (1.4 m, Neufert ranges)
 # plus a margin.
@@ -84,7 +86,7 @@ def _lines(xz: np.ndarray, rng: np.random.Generator, min_points: int) -> list[tu
         if support[best] < min_points:
             break
         along = pts[inl] @ np.array([-n[best, 1], n[best, 0]])
-        lo, hi = np.percentile(along, [2, 98])
+        lo, hi = percentile(along, [2, 98])
         if hi - lo >= MIN_WALL_LENGTH_M:
             out.append((n[best], float(c[best])))
         pts = pts[~inl]
