@@ -114,3 +114,16 @@ def test_the_gap_tests_are_the_plain_ones():
             assert got == want
             touching += 0.0 < got < 0.05
     assert touching > 0  # pairs in the range the merge reads exactly (a gap under TOUCH_M)
+
+
+def test_relabel_is_the_plain_lookup():
+    """Speed (#11 item 8): the byte table lookup gives numpy's labels, at both sizes."""
+    from semsynth.perception.merge import relabel
+
+    rng = np.random.default_rng(8)
+    for n in (1, 11, 254, 255, 400):
+        labels = rng.integers(-1, n, (48, 64)).astype(np.int32)
+        new_id = rng.integers(-1, n, n).astype(np.int64)
+        got = relabel(labels, new_id)
+        assert got.dtype == np.int32 and got.shape == labels.shape
+        np.testing.assert_array_equal(got, np.where(labels >= 0, new_id[labels], -1))
