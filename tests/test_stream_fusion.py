@@ -307,3 +307,22 @@ def test_none_switch_ratio_lets_a_label_replace_none_sooner():
     assert default.index("sit") > eager.index("sit")  # twice none's evidence against just more
     # the default is the plain switch ratio: the same as before the option existed
     assert run(EvidenceParams(none_switch_ratio=2.0)) == default
+
+
+def test_stream_full_ground_search_is_detect_grounds_on_the_cloud(real_depth_path):
+    """The stream's full floor search passes the depth image along (detect_ground's faster
+    passes, as Pipeline.run): the same floor, masks and pose as from the cloud alone."""
+    from semsynth.io.depthio import load_depth
+    from semsynth.perception.ground import detect_ground
+    from semsynth.stream.run import StreamProcessor
+
+    cam = Camera.preset("kinect1")
+    depth = load_depth(real_depth_path, cam)
+    proc = StreamProcessor(camera=cam, device="graphiti", classifier=None)
+    got = proc._ground(depth, cam, proc.pipe)  # no floor yet: the full search
+    want = detect_ground(cam.backproject(depth), cam, method=proc.pipe.ground_method, params=proc.pipe.ground_params)
+    assert got.found and want.found
+    np.testing.assert_array_equal(got.plane, want.plane)
+    np.testing.assert_array_equal(got.mask, want.mask)
+    np.testing.assert_array_equal(got.hole_mask, want.hole_mask)
+    assert got.pose.height_m == want.pose.height_m

@@ -390,8 +390,10 @@ class StreamProcessor:
         if self._floor is not None and self._floor[0] == key and 0 < every and self._since_search < every:
             ground = track_ground(depth_m, cam, self._floor[1], pipe.ground_params)
         if ground is None:
+            # depth=: its faster passes over the contiguous depth image, the same result (as
+            # Pipeline.run calls it; see detect_ground)
             ground = detect_ground(cam.backproject(depth_m), cam, method=pipe.ground_method,
-                                   params=pipe.ground_params)
+                                   params=pipe.ground_params, depth=depth_m)
             self._since_search = 1
         else:
             self._since_search += 1
