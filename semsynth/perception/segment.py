@@ -440,8 +440,8 @@ def _fast_apart(pts: np.ndarray, rest_occ: np.ndarray, own_occ: np.ndarray, box:
     own.label = np.concatenate([none, rank[rest.k :]])[own.label + 1]
     labels = _paint(rest, rest_occ)
     own_lab = _paint(own, own_occ)
-    on = own_lab >= 0
-    labels[box][on] = own_lab[on]
+    # the apart pixels' labels over the rest's in place (no gather and scatter of them)
+    np.copyto(labels[box], own_lab, where=own_lab >= 0)
     return Segmentation(labels=labels, method="fast", n_segments=int(rank.size), sizes=sizes,
                         apart_ids=tuple(int(v) for v in np.sort(rank[rest.k :])))
 
