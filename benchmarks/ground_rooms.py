@@ -39,19 +39,14 @@ PIT_SEED_OFFSET = 500  # pit rooms' seeds: seed0 + 500 + i (clear of the rooms' 
 
 def pit_room(i: int, seed0: int):
     """A "hole" room (drop ahead) posed as :func:`real_frames.rendered_room` poses its rooms."""
-    from real_frames import ROOM_SENSORS
+    from real_frames import ROOM_SENSORS, posed_render
 
-    from semsynth.perception.camera import Camera, Pose
-    from semsynth.sim import SENSORS, make_scene, render
+    from semsynth.sim import make_scene
 
     seed = seed0 + PIT_SEED_OFFSET + i
     sensor = ROOM_SENSORS[i % len(ROOM_SENSORS)]
     spec = make_scene(seed, kind="hole")
-    rng = np.random.default_rng(seed)
-    base = spec.pose
-    pose = Pose(base.height_m + rng.uniform(-0.2, 0.2), base.pitch_deg + rng.uniform(-5, 5), rng.uniform(-3, 3))
-    cam = Camera.preset(sensor)
-    frame = render(spec, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
+    cam, frame = posed_render(spec, seed, sensor)
     return f"hole_{seed}_{sensor}", sensor, cam, frame, spec
 
 
