@@ -329,3 +329,17 @@ def test_no_area_template_puts_circle_next_to_rhombus():
         assert near("rhombus", d, False) == "cross"
     # with pressure-normalised templates a thin cross leaves the rhombus nearest the circle
     assert near("rhombus", ps.shape_cosines(1 / 5, n=400), True) == "circle"
+
+
+def test_equal_area_shapes_tie_the_circle_between_square_and_rhombus():
+    """Drawn at equal area instead of in one box (docs/FINGER.md, "What stays unexplained"),
+    the rhombus is the square turned 45 degrees, so a template observer finds the circle
+    exactly as near both, and the square's own nearest is the circle at that distance: no
+    sizing makes circle and rhombus each other's nearest while the square stays easy."""
+    d = ps.shape_area_distances(n=600, equal_area=True)
+    assert d["square-circle"] == pytest.approx(d["circle-rhombus"], abs=0.01)
+    near = {s: min((d.get(f"{s}-{t}", d.get(f"{t}-{s}")), t) for t in ps.SHAPES if t != s) for s in ps.SHAPES}
+    assert near["rhombus"][1] == "circle"
+    assert near["square"][1] == "circle" and near["square"][0] == pytest.approx(near["circle"][0], abs=0.01)
+    # and the cross, farther from everything than the square is from the circle, would be easier
+    assert near["cross"][0] > near["square"][0] + 0.2

@@ -510,15 +510,32 @@ def shape_patterns(size: int = 7, cross_arm: float = 1 / 3, supersample: int = 1
     return out
 
 
-def shape_area_distances(cross_arm: float = 1 / 3, n: int = 800) -> dict[str, float]:
+def shape_area_distances(cross_arm: float = 1 / 3, n: int = 800, equal_area: bool = False) -> dict[str, float]:
     """Area of the symmetric difference between the continuous shapes (box [-1, 1]^2, area 4),
     for every pair: what any observer matching relief templates measures once the pins are
     fine enough. For these six shapes it also equals the L1 distance between their row-width
     profiles (each row of every shape is one interval centred on the axis), so an observer
-    that reads strokes' widths and not where each stroke lay measures the same distances."""
-    g = (np.arange(n) + 0.5) / n * 2 - 1
-    reg = shape_regions(g[None, :], g[:, None], cross_arm)
-    cell = (2.0 / n) ** 2
+    that reads strokes' widths and not where each stroke lay measures the same distances.
+
+    ``equal_area``: every shape scaled about its centroid to the inscribed circle's area (pi)
+    instead of drawn in one box, the other way a study may have sized them (the sources do
+    not say; docs/FINGER.md): the rhombus is then the square turned 45 degrees, so the circle
+    is exactly as far from both."""
+    if not equal_area:
+        g = (np.arange(n) + 0.5) / n * 2 - 1
+        reg = shape_regions(g[None, :], g[:, None], cross_arm)
+        cell = (2.0 / n) ** 2
+    else:
+        half = 1.5  # the largest scaled shape (the rhombus, x sqrt(pi / 2) = 1.25) fits
+        g = (np.arange(n) + 0.5) / n * 2 * half - half
+        x, y = g[None, :], g[:, None]
+        cell = (2 * half / n) ** 2
+        reg = {}
+        for k, r in shape_regions(x, y, cross_arm).items():
+            s = math.sqrt(float(r.sum()) * cell / math.pi)  # x s shrinks the shape by 1 / s
+            r = shape_regions(x * s, y * s, cross_arm)[k]
+            cy = float((r * y).sum() / r.sum())  # centred on its centroid (the triangles')
+            reg[k] = shape_regions(x * s, (y + cy) * s, cross_arm)[k]
     return {f"{a}-{b}": round(float((reg[a] ^ reg[b]).sum() * cell), 3)
             for i, a in enumerate(SHAPES) for b in SHAPES[i + 1:]}
 
