@@ -39,14 +39,14 @@ PIT_SEED_OFFSET = 500  # pit rooms' seeds: seed0 + 500 + i (clear of the rooms' 
 
 def pit_room(i: int, seed0: int):
     """A "hole" room (drop ahead) posed as :func:`real_frames.rendered_room` poses its rooms."""
-    from real_frames import ROOM_SENSORS, posed_render
+    from real_frames import ROOM_SENSORS
 
-    from semsynth.sim import make_scene
+    from semsynth.sim import make_scene, render_worn
 
     seed = seed0 + PIT_SEED_OFFSET + i
     sensor = ROOM_SENSORS[i % len(ROOM_SENSORS)]
     spec = make_scene(seed, kind="hole")
-    cam, frame = posed_render(spec, seed, sensor)
+    cam, frame = render_worn(spec, sensor, seed)
     return f"hole_{seed}_{sensor}", sensor, cam, frame, spec
 
 

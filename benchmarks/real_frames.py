@@ -175,28 +175,15 @@ def rendered_rooms(n: int, seed0: int = 910_000, styles: str = "held_out"):
 
 def rendered_room(i: int, seed0: int = 910_000, styles: str = "held_out"):
     """The i-th room of :func:`rendered_rooms`."""
-    from semsynth.sim import make_scene
+    from semsynth.sim import make_scene, render_worn
 
     kinds = ("furniture", "furniture", "stairs_up", "furniture", "stairs_down", "furniture")
     seed = seed0 + i
     kind = kinds[i % len(kinds)]
     sensor = ROOM_SENSORS[(i + i // len(kinds)) % len(ROOM_SENSORS)]  # every kind with every sensor
     spec = make_scene(seed, kind=kind, furniture=True, styles=styles)
-    cam, frame = posed_render(spec, seed, sensor)
+    cam, frame = render_worn(spec, sensor, seed)
     return f"{kind}_{seed}_{sensor}", sensor, cam, frame, spec
-
-
-def posed_render(spec, seed: int, sensor: str):
-    """(camera, RenderedFrame): ``spec`` seen by ``sensor`` from its own pose, jittered as a
-    worn camera moves (height +-0.2 m, pitch +-5 deg, roll +-3 deg; seeded by ``seed``)."""
-    from semsynth.perception.camera import Camera, Pose
-    from semsynth.sim import SENSORS, render
-
-    rng = np.random.default_rng(seed)
-    base = spec.pose
-    pose = Pose(base.height_m + rng.uniform(-0.2, 0.2), base.pitch_deg + rng.uniform(-5, 5), rng.uniform(-3, 3))
-    cam = Camera.preset(sensor)
-    return cam, render(spec, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
 
 
 def room_truth(spec, frame) -> tuple[list[dict], list[np.ndarray]]:

@@ -378,16 +378,12 @@ def test_tracked_floor_refuses_a_prior_far_from_the_frame():
 
 
 def _design_room(seed: int, sensor: str):
-    """benchmarks/real_frames.py's rendered_room recipe (a furniture room, held-out styles, its
-    pose jitter and sensor model) for one of benchmarks/ground_rooms.py's design seeds."""
-    from semsynth.sim import SENSORS
+    """benchmarks/real_frames.py's rendered_room recipe (a furniture room, held-out styles,
+    a worn camera's pose jitter and the sensor model) for one of benchmarks/ground_rooms.py's
+    design seeds."""
+    from semsynth.sim import render_worn
 
-    spec = make_scene(seed, kind="furniture", furniture=True, styles="held_out")
-    rng = np.random.default_rng(seed)
-    base = spec.pose
-    pose = Pose(base.height_m + rng.uniform(-0.2, 0.2), base.pitch_deg + rng.uniform(-5, 5), rng.uniform(-3, 3))
-    cam = Camera.preset(sensor)
-    return cam, render(spec, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
+    return render_worn(make_scene(seed, kind="furniture", furniture=True, styles="held_out"), sensor, seed)
 
 
 # A bathtub (its rim 0.51 m up) and two beds (tops 0.61 and 0.54 m up) filling the lower image,

@@ -18,10 +18,11 @@ from semsynth.sim.scene import (
     demo_scene,
     make_scene,
     render,
+    render_worn,
 )
 
 __all__ = [
     "DEMO_POSE", "SCENE_KINDS", "SENSORS", "KinectNoise", "KinectV2Noise", "ObjectTruth", "PlacedMesh",
     "RealSenseNoise", "RenderedFrame", "SceneSpec", "demo_scene", "make_scene", "raycast_depth", "render",
-    "sensor_noise",
+    "render_worn", "sensor_noise",
 ]

@@ -19,7 +19,7 @@ from scipy.spatial import ConvexHull, QhullError
 from semsynth.classes import SEMANTIC_OF, FineClass, SemanticClass
 from semsynth.perception.camera import Camera, Pose
 from semsynth.sim import primitives as prim
-from semsynth.sim.noise import KinectNoise, SensorModel, apply_range, quantize, sensor_noise
+from semsynth.sim.noise import SENSORS, KinectNoise, SensorModel, apply_range, quantize, sensor_noise
 from semsynth.sim.raycast import CompiledMeshes, cast
 
 SCENE_KINDS = ("room", "furniture", "stairs_up", "stairs_down", "hole", "empty", "no_ground")
@@ -617,3 +617,16 @@ def render(scene: SceneSpec, camera: Camera, pose: Pose, noise: bool = True, see
         depth=depth32, depth_exact=exact, ground_mask=ground, hole_mask=hole,
         instance=instance, objects=objects, pose=pose, camera=camera,
     )
+
+
+def render_worn(scene: SceneSpec, sensor: str, seed: int) -> tuple[Camera, RenderedFrame]:
+    """(camera, frame): ``scene`` seen by the ``sensor`` preset from its own pose, jittered as
+    a worn camera sits on different people (height +-0.2 m, pitch +-5 deg, roll +-3 deg,
+    seeded by ``seed``; chosen here to span chest and head mounts, not measured), with that
+    sensor's noise model. The held-out rooms of benchmarks/real_frames.py and
+    benchmarks/ground_rooms.py, and the tests that replay them, are drawn this way."""
+    rng = np.random.default_rng(seed)
+    base = scene.pose
+    pose = Pose(base.height_m + rng.uniform(-0.2, 0.2), base.pitch_deg + rng.uniform(-5, 5), rng.uniform(-3, 3))
+    cam = Camera.preset(sensor)
+    return cam, render(scene, cam, pose, noise=True, seed=seed, sensor=SENSORS[sensor]())
