@@ -1,6 +1,6 @@
 """Calibration of the classifier's probabilities on validation segments of rendered rooms.
 
-    OMP_NUM_THREADS=1 python benchmarks/calibrate.py [--rooms 90] [--seed 940000] [--markdown]
+    OMP_NUM_THREADS=1 python benchmarks/calibrate.py [--rooms 90] [--seed 940000] [--weights PT] [--markdown]
 
 The segments are what the pipeline really produces: procedural rooms (held-out furniture
 styles, stairs up and down, the Kinect v1, Kinect v2 and RealSense sensor models) through
@@ -35,8 +35,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 BINS = 15
 
 
-def collect(n_rooms: int, seed0: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """(n, classes) semantic probabilities, (n,) true class index, class names."""
+def collect(n_rooms: int, seed0: int, weights: Path | None = None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """(n, classes) semantic probabilities, (n,) true class index, class names; ``weights``:
+    a classifier to measure instead of the shipped one."""
     from real_frames import rendered_rooms
 
     from semsynth.classes import NETWORK_CLASSES
@@ -45,8 +46,13 @@ def collect(n_rooms: int, seed0: int) -> tuple[np.ndarray, np.ndarray, list[str]
     classes = [str(c) for c in NETWORK_CLASSES]
     probs, truth = [], []
     pipes: dict[str, Pipeline] = {}
+    clf = "default"
+    if weights is not None:
+        from semsynth.learning.classify import load
+
+        clf = load(weights)
     for _name, sensor, cam, frame, spec in rendered_rooms(n_rooms, seed0):
-        pipe = pipes.setdefault(sensor, Pipeline(camera=cam))
+        pipe = pipes.setdefault(sensor, Pipeline(camera=cam, classifier=clf))
         res = pipe.run(frame.depth)
         if not res.segments:
             continue
@@ -117,8 +123,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=940_000)
     ap.add_argument("--markdown", action="store_true")
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--weights", type=Path, help="classifier weights or a training checkpoint (default: the shipped ones)")
     args = ap.parse_args(argv)
-    probs, truth, classes = collect(args.rooms, args.seed)
+    probs, truth, classes = collect(args.rooms, args.seed, args.weights)
     # fit on the first half of the segments, measure on the second (no fit on what is scored)
     half = len(truth) // 2
     t = fit_temperature(probs[:half], truth[:half])

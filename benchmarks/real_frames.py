@@ -1,6 +1,6 @@
 """Labels a blind user can trust: the pipeline scored on real frames and held-out rendered rooms.
 
-    OMP_NUM_THREADS=1 python benchmarks/real_frames.py [--real DIR] [--rooms 30] [--fusion on|off|FILE]
+    OMP_NUM_THREADS=1 python benchmarks/real_frames.py [--real DIR] [--rooms 30] [--fusion on|off|FILE] [--weights PT]
         [--markdown] [--json OUT]
 
 Real frames: every folder of ``DIR`` (default ../shared/data/real) with depth.png,
@@ -331,13 +331,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="write the full results here")
     ap.add_argument("--fusion", help="classifier's fusion head: 'on' (the shipped one), 'off', or a head file "
                                      "(default: as load_default ships it)")
+    ap.add_argument("--weights", type=Path, help="classifier weights or a training checkpoint to score instead "
+                                                 "of the shipped ones (with --fusion: a head file or off)")
     args = ap.parse_args(argv)
     kw: dict = dict(classifier=None if args.no_classify else "default")
-    if args.fusion is not None and not args.no_classify:
-        from semsynth.learning.classify import load_default
+    if (args.fusion is not None or args.weights is not None) and not args.no_classify:
+        from semsynth.learning.classify import load, load_default
 
-        choice = {"on": True, "off": False}.get(args.fusion, args.fusion)
-        kw["classifier"] = load_default(fusion=choice)
+        choice = {"on": True, "off": False, None: None}.get(args.fusion, args.fusion)
+        kw["classifier"] = (load(args.weights, fusion=choice) if args.weights is not None else
+                            load_default(fusion=choice))
     if args.no_merge:
         kw["merge"] = False
     out = {}

@@ -283,6 +283,26 @@ def test_train_other_class_on_room_segments(tiny_cfg, tmp_path):
         train(TrainConfig(**{**cfg, "other": False, "out_dir": str(tmp_path / "no")}))
 
 
+def test_train_room_segments_as_outliers(tiny_cfg, tmp_path):
+    """Without the other output, room segments join with room_other="uniform": their
+    structure and clutter become outliers (scored as rejected), furniture keeps its class,
+    and the 14 outputs stay; selection reads the rooms' right labels and rejections."""
+    cfg = {**tiny_cfg, "out_dir": str(tmp_path / "oe"), "epochs": 1, "room_train": 2, "room_val": 1,
+           "room_test": 1, "room_other": "uniform"}
+    res = train(TrainConfig(**cfg))
+    m = res.metrics
+    assert m["meta"]["model"]["n_classes"] == 14 and "other" not in m["meta"]["classes"]
+    h = m["history"][0]
+    assert 0.0 <= h["val_room_clutter_rejected"] <= 1.0
+    lc = h["val_room_labelled_correctly"]
+    assert np.isclose(h["val_semantic"], 0.5 * (h["val_cloud_semantic"] + 0.5 * (lc + h["val_room_clutter_rejected"])))
+    assert m["val_rooms"]["clutter"]["n"] > 0  # the rooms' walls, doors, ... are outliers
+    with pytest.raises(InputError):  # no rule for the rooms' other segments: refused
+        train(TrainConfig(**{**cfg, "room_other": None, "out_dir": str(tmp_path / "no")}))
+    with pytest.raises(InputError):
+        train(TrainConfig(**{**cfg, "other": True, "out_dir": str(tmp_path / "both")}))
+
+
 def test_balanced_weights_shrink_the_big_groups():
     from semsynth.learning.train import balanced_weights
 

@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
                       clutter_train=args.clutter_train, clutter_val=args.clutter_val, clutter_test=args.clutter_test,
                       oe_weight=args.oe_weight, other=args.other, room_train=args.room_train,
                       room_val=args.room_val, room_test=args.room_test, balance=args.balance,
-                      room_select=args.room_select)
+                      room_select=args.room_select, room_other=args.room_other)
     res = train(cfg)
     test = res.metrics["test"]
     summary = {
@@ -66,12 +66,15 @@ def register(sub) -> None:
     p.add_argument("--other", action="store_true",
                    help="an explicit 15th output 'other' (structure, clutter) instead of training clutter to uniform")
     p.add_argument("--room-train", type=int, default=0,
-                   help="rendered rooms whose pipeline segments join training (needs --other; 0: none)")
+                   help="rendered rooms whose pipeline segments join training (needs --other or --room-other; 0: none)")
     p.add_argument("--room-val", type=int, default=0, help="rendered rooms of held-out styles for validation")
     p.add_argument("--room-test", type=int, default=0, help="rendered rooms of held-out styles for the test")
     p.add_argument("--balance", type=float, default=0.0,
                    help="class-balanced sampling: each (class, kind) group drawn as n ** (1 - BALANCE) "
                         "(0: as stored; 0.5: square root)")
+    p.add_argument("--room-other", choices=("uniform",), default=None,
+                   help="without --other: train the rooms' structure and clutter segments towards the uniform "
+                        "distribution (outlier exposure), furniture segments by their class")
     p.add_argument("--room-select", choices=("accuracy", "balanced"), default="accuracy",
                    help="model selection on the validation rooms: accuracy or the mean per-class recall")
     p.add_argument("--no-size-features", action="store_true",

@@ -8,9 +8,15 @@ uniform distribution ("outlier exposure", Hendrycks et al. 2019), so the network
 give no class a high probability for what is not furniture -- or, with ``other=True``
 (issue #11), towards an explicit 15th output, ``other``, together with the segments of
 rendered rooms (:mod:`semsynth.learning.room_segments`: what the pipeline really hands the
-classifier, walls, doors and people included). With room segments, the model is selected on
-the mean of the validation clouds' and the validation rooms' semantic accuracy (held-out
-room styles and furniture styles); the test rooms are only reported.
+classifier, walls, doors and people included). Without the other output, room segments may
+still join training (``room_other="uniform"``): their furniture by its class, their
+structure and clutter as outliers towards the uniform distribution, as the shipped model's
+clutter meshes are, so the network keeps its 14 outputs and the pipeline its threshold.
+With room segments, the model is selected on the mean of the validation clouds' and the
+validation rooms' score (held-out room styles and furniture styles): their semantic
+accuracy (or mean per-class recall) with the other output, and without it the mean of
+"furniture labelled right at the threshold" and "structure and clutter left under it";
+the test rooms are only reported.
 
 The loop is plain PyTorch on the CPU: Adam, cosine learning rate, the paper's
 augmentation (random yaw, jitter sigma 0.01 clipped at 0.05) plus anisotropic scaling,
@@ -100,6 +106,10 @@ class TrainConfig:
     # `other`, so it rewards saying `other`) or "balanced" (the mean recall of the semantic
     # classes present: furniture counts as much as walls).
     room_select: str = "accuracy"
+    # Room segments without the other output: "uniform" trains their structure and clutter
+    # towards the uniform distribution (outlier exposure, like the clutter meshes); None
+    # refuses room segments unless other=True.
+    room_other: str | None = None
 
 
 # -- augmentation (batched, torch) ---------------------------------------------------------
@@ -152,12 +162,16 @@ def loss_fn(logits: torch.Tensor, t_feat: torch.Tensor | None, y: torch.Tensor, 
 
 
 def _room_sets(cfg: TrainConfig) -> tuple[Dataset | None, Dataset | None, Dataset | None]:
-    """Room-segment sets (train, val, test), None where not asked for."""
+    """Room-segment sets (train, val, test), None where not asked for; with
+    ``room_other="uniform"`` their `other` segments are outliers (label CLUTTER)."""
     from semsynth.learning.room_segments import load_or_build
 
     out = []
     for split, n in (("train", cfg.room_train), ("val", cfg.room_val), ("test", cfg.room_test)):
-        out.append(load_or_build(split, n, cfg.seed, cfg.cache_dir, cfg.progress).to_dataset() if n else None)
+        ds = load_or_build(split, n, cfg.seed, cfg.cache_dir, cfg.progress).to_dataset() if n else None
+        if ds is not None and cfg.room_other == "uniform":
+            ds = Dataset(ds.points, np.where(ds.fine == OTHER_FINE, CLUTTER, ds.fine), ds.kind, ds.styles, ds.scale)
+        out.append(ds)
     return tuple(out)
 
 
@@ -235,8 +249,13 @@ def train(cfg: TrainConfig) -> TrainResult:
         raise InputError(f"room_select must be accuracy or balanced, got {cfg.room_select!r}")
     if cfg.other and cfg.classes != "fine":
         raise InputError("the other class needs --classes fine")
-    if not cfg.other and (room_train is not None or (train_ds.fine == OTHER_FINE).any()):
-        raise InputError("room segments hold 'other' samples: train them with other=True")
+    if cfg.room_other not in (None, "uniform"):
+        raise InputError(f"room_other must be None or 'uniform', got {cfg.room_other!r}")
+    if cfg.other and cfg.room_other:
+        raise InputError("room_other='uniform' is for models without the other output")
+    rooms = any(r is not None for r in (room_train, room_val, room_test))
+    if not cfg.other and ((rooms and cfg.room_other is None) or (train_ds.fine == OTHER_FINE).any()):
+        raise InputError("room segments hold 'other' samples: train them with other=True or room_other='uniform'")
     n_out = (len(FINE_CLASSES) + int(cfg.other)) if cfg.classes == "fine" else len(NETWORK_CLASSES)
     y_all = train_ds.fine if cfg.classes == "fine" else np.where(
         train_ds.fine == CLUTTER, CLUTTER, SEM_INDEX[torch.from_numpy(np.maximum(train_ds.fine, 0))].numpy())
@@ -310,13 +329,20 @@ def train(cfg: TrainConfig) -> TrainResult:
                        val_fine=val["all"].get("fine", {}).get("accuracy"), epoch_s=epoch_s,
                        samples_per_s=seen / max(epoch_s, 1e-9), lr=sched.get_last_lr()[0])
             if room_val is not None:
-                rv = evaluate(model, room_val, cfg.points, cfg.classes)["all"]["semantic"]
+                rep = evaluate(model, room_val, cfg.points, cfg.classes)
+                rv = rep["all"]["semantic"]
                 recalls = [c["recall"] for c in rv["per_class"].values() if c["recall"] is not None]
                 balanced = float(np.mean(recalls)) if recalls else 0.0
                 rec.update(val_cloud_semantic=val_acc, val_room_semantic=rv["accuracy"], val_room_balanced=balanced,
                            val_room_labelled_correctly=rv.get("labelled_correctly"),
                            val_room_labelled_wrongly=rv.get("labelled_wrongly"))
-                room_score = balanced if cfg.room_select == "balanced" else rv["accuracy"]
+                if cfg.room_other == "uniform":
+                    # outliers: what the pipeline draws, furniture right against clutter left undrawn
+                    rejected = rep.get("clutter", {}).get("rejected", 1.0)
+                    room_score = 0.5 * (rv["labelled_correctly"] + rejected)
+                    rec["val_room_clutter_rejected"] = rejected
+                else:
+                    room_score = balanced if cfg.room_select == "balanced" else rv["accuracy"]
                 val_acc = 0.5 * (val_acc + room_score)  # selection: clouds and rooms alike
                 rec["val_semantic"] = val_acc
             history.append(rec)
