@@ -1,6 +1,6 @@
 """Labels a blind user can trust: the pipeline scored on real frames and held-out rendered rooms.
 
-    OMP_NUM_THREADS=1 python benchmarks/real_frames.py [--real DIR] [--rooms 30] [--fusion on|off|FILE] [--weights PT]
+    OMP_NUM_THREADS=1 python benchmarks/real_frames.py [--real DIR] [--rooms 30] [--fusion on|off|FILE] [--weights PT] [--threshold P]
         [--markdown] [--json OUT]
 
 Real frames: every folder of ``DIR`` (default ../shared/data/real) with depth.png,
@@ -333,8 +333,12 @@ def main(argv: list[str] | None = None) -> int:
                                      "(default: as load_default ships it)")
     ap.add_argument("--weights", type=Path, help="classifier weights or a training checkpoint to score instead "
                                                  "of the shipped ones (with --fusion: a head file or off)")
+    ap.add_argument("--threshold", type=float, help="the pipeline's probability threshold (default: the "
+                                                   "classifier's calibrated one, else the paper's 0.85)")
     args = ap.parse_args(argv)
     kw: dict = dict(classifier=None if args.no_classify else "default")
+    if args.threshold is not None:
+        kw["prob_threshold"] = args.threshold
     if (args.fusion is not None or args.weights is not None) and not args.no_classify:
         from semsynth.learning.classify import load, load_default
 

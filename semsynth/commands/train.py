@@ -72,9 +72,9 @@ def register(sub) -> None:
     p.add_argument("--balance", type=float, default=0.0,
                    help="class-balanced sampling: each (class, kind) group drawn as n ** (1 - BALANCE) "
                         "(0: as stored; 0.5: square root)")
-    p.add_argument("--room-other", choices=("uniform",), default=None,
+    p.add_argument("--room-other", choices=("uniform", "drop"), default=None,
                    help="without --other: train the rooms' structure and clutter segments towards the uniform "
-                        "distribution (outlier exposure), furniture segments by their class")
+                        "distribution (outlier exposure) or leave them out (drop); furniture segments by their class")
     p.add_argument("--room-select", choices=("accuracy", "balanced"), default="accuracy",
                    help="model selection on the validation rooms: accuracy or the mean per-class recall")
     p.add_argument("--no-size-features", action="store_true",

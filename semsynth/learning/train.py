@@ -107,8 +107,9 @@ class TrainConfig:
     # classes present: furniture counts as much as walls).
     room_select: str = "accuracy"
     # Room segments without the other output: "uniform" trains their structure and clutter
-    # towards the uniform distribution (outlier exposure, like the clutter meshes); None
-    # refuses room segments unless other=True.
+    # towards the uniform distribution (outlier exposure, like the clutter meshes), "drop"
+    # leaves them out (only the rooms' furniture joins); None refuses room segments unless
+    # other=True.
     room_other: str | None = None
 
 
@@ -171,6 +172,10 @@ def _room_sets(cfg: TrainConfig) -> tuple[Dataset | None, Dataset | None, Datase
         ds = load_or_build(split, n, cfg.seed, cfg.cache_dir, cfg.progress).to_dataset() if n else None
         if ds is not None and cfg.room_other == "uniform":
             ds = Dataset(ds.points, np.where(ds.fine == OTHER_FINE, CLUTTER, ds.fine), ds.kind, ds.styles, ds.scale)
+        elif ds is not None and cfg.room_other == "drop":
+            ds = Dataset(ds.points, np.where(ds.fine == OTHER_FINE, CLUTTER, ds.fine), ds.kind, ds.styles, ds.scale)
+            if split == "train":
+                ds = ds.subset(ds.fine != CLUTTER)  # validation keeps them: what is drawn on them counts
         out.append(ds)
     return tuple(out)
 
@@ -249,10 +254,10 @@ def train(cfg: TrainConfig) -> TrainResult:
         raise InputError(f"room_select must be accuracy or balanced, got {cfg.room_select!r}")
     if cfg.other and cfg.classes != "fine":
         raise InputError("the other class needs --classes fine")
-    if cfg.room_other not in (None, "uniform"):
-        raise InputError(f"room_other must be None or 'uniform', got {cfg.room_other!r}")
+    if cfg.room_other not in (None, "uniform", "drop"):
+        raise InputError(f"room_other must be None, 'uniform' or 'drop', got {cfg.room_other!r}")
     if cfg.other and cfg.room_other:
-        raise InputError("room_other='uniform' is for models without the other output")
+        raise InputError("room_other is for models without the other output")
     rooms = any(r is not None for r in (room_train, room_val, room_test))
     if not cfg.other and ((rooms and cfg.room_other is None) or (train_ds.fine == OTHER_FINE).any()):
         raise InputError("room segments hold 'other' samples: train them with other=True or room_other='uniform'")
@@ -336,7 +341,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                 rec.update(val_cloud_semantic=val_acc, val_room_semantic=rv["accuracy"], val_room_balanced=balanced,
                            val_room_labelled_correctly=rv.get("labelled_correctly"),
                            val_room_labelled_wrongly=rv.get("labelled_wrongly"))
-                if cfg.room_other == "uniform":
+                if cfg.room_other in ("uniform", "drop"):
                     # outliers: what the pipeline draws, furniture right against clutter left undrawn
                     rejected = rep.get("clutter", {}).get("rejected", 1.0)
                     room_score = 0.5 * (rv["labelled_correctly"] + rejected)
