@@ -602,42 +602,76 @@ def _add_stairwells(
 ) -> tuple[Segmentation, dict[int, Treads]]:
     """Stairs going down as segments of their own: each patch of hole pixels whose points
     make a descending flight (treads one riser, two risers, ... below the floor) gets the
-    next segment id. Other holes stay holes. Returns the segmentation and the flights by id."""
+    next segment id. Other holes stay holes. Returns the segmentation and the flights by id.
+
+    Patches first as the hole pixels connect; then, where no flight was found there, the
+    hole pixels that connect through pixels without a reading, whose level test also looks
+    across them (level_mask's ``fill``). A pixel without a reading is unknown, not the
+    hole's edge: a stereo sensor's blotches cut a flight into patches too narrow for a
+    stairwell each (rendered room 980028, RealSense: 0.53 and 0.41 m), and on a dark flight
+    it keeps one pixel in four or five (the RealSense model's dark objects: 910028, 940046,
+    20-25 % of the flight's pixels), in patches of a few pixels each, whose neighbours two
+    rows or ten columns away mostly have no reading. Only as a second pass: the pit walls
+    and floor beyond that the wider patches take in bury the treads of some flights the
+    first pass finds (960046, RealSense: alone, it found 2 of its 3 treads), and looking
+    across missing readings makes more of a far pit wall level under the RealSense noise
+    (a 0.32 m pit at 3.1 m, pit room 961053: a second "tread" 0.12 m down). Measured on the
+    rendered rooms 910000, 920000 and 940000-980000 (60 each; 133 flights): the two passes
+    find 3 more stairwells (these three) and lose none, no stairs on the 280 frames without
+    them nor on 240 pit rooms (benchmarks/ground_rooms.py's pit_room, seeds 951000-981059);
+    the bridged pass alone found one more and lost 960046, the fill alone changed nothing."""
     import cv2
 
     if hole_mask is None or hole_mask.sum() < MIN_STAIRWELL_PX:
         return segmentation, {}
-    n, comp, stats, _ = cv2.connectedComponentsWithStats(hole_mask.astype(np.uint8), connectivity=8)
     found: dict[int, Treads] = {}
     labels = segmentation.labels
     sizes = None if segmentation.sizes is None else list(segmentation.sizes)
     nseg = segmentation.n_segments
-    for k in range(1, n):
-        if stats[k, cv2.CC_STAT_AREA] < MIN_STAIRWELL_PX:
-            continue
-        pix = (comp == k) & (labels < 0)
-        x0, y0, w, h = (int(v) for v in stats[k, :4])
-        crop = np.s_[y0 : y0 + h, x0 : x0 + w]
-        level = level_mask(points_g[crop]) & pix[crop]
-        tp = points_g[crop][level]
-        treads = find_treads(tp, below_floor=True)
-        if not treads.flight:
-            continue
-        # the flight is the hole's part over its treads (their top view: from the top tread's
-        # near edge to one run past the bottom one's, 5 cm off the side walls), no deeper than
-        # its lowest tread: not the pit's far walls nor a landing beyond (flight_footprint)
-        foot = flight_footprint(tp, treads, wall_m=STAIRWELL_WALL_M)
-        g = points_g
-        with np.errstate(invalid="ignore"):
-            pix &= foot.contains(g)
-            pix &= g[..., 1] >= min(treads.levels_m) - LEVEL_BAND_M
-        if not found:
-            labels = labels.copy()
-        labels[pix] = nseg
-        found[nseg] = treads
-        if sizes is not None:
-            sizes.append(int((pix & np.isfinite(points_g[..., 1])).sum()))
-        nseg += 1
+    first: np.ndarray | None = None  # the first pass's patch of each hole pixel
+    for bridged in (False, True):
+        mask = hole_mask | ~np.isfinite(points_g[..., 2]) if bridged else hole_mask
+        n, comp, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+        held = np.bincount(comp[hole_mask], minlength=n)  # hole pixels per patch
+        held[0] = 0  # the background
+        if first is None:
+            first, n_first = comp[hole_mask], n
+        else:
+            # a patch that bridges nothing (its hole pixels one patch of the first pass) was
+            # tested there, and one holding a flight found then is done
+            pairs = np.unique(comp[hole_mask].astype(np.int64) * n_first + first)
+            held[np.bincount(pairs // n_first, minlength=n) <= 1] = 0
+            held[np.unique(comp[labels >= segmentation.n_segments])] = 0
+        for k in np.flatnonzero(held >= MIN_STAIRWELL_PX).tolist():
+            x0, y0, w, h = (int(v) for v in stats[k, :4])
+            box = np.s_[y0 : y0 + h, x0 : x0 + w]
+            pix = np.zeros_like(hole_mask)
+            pix[box] = (comp[box] == k) & hole_mask[box] & (labels[box] < 0)
+            if bridged:  # the crop: the hole pixels' box, not the unseen pixels' around them
+                rows, cols = np.nonzero(pix[box])
+                y0, x0 = y0 + int(rows.min()), x0 + int(cols.min())
+                h, w = int(rows.max()) - int(rows.min()) + 1, int(cols.max()) - int(cols.min()) + 1
+            crop = np.s_[y0 : y0 + h, x0 : x0 + w]
+            level = level_mask(points_g[crop], fill=bridged) & pix[crop]
+            tp = points_g[crop][level]
+            treads = find_treads(tp, below_floor=True)
+            if not treads.flight:
+                continue
+            # the flight is the hole's part over its treads (their top view: from the top tread's
+            # near edge to one run past the bottom one's, 5 cm off the side walls), no deeper than
+            # its lowest tread: not the pit's far walls nor a landing beyond (flight_footprint)
+            foot = flight_footprint(tp, treads, wall_m=STAIRWELL_WALL_M)
+            g = points_g
+            with np.errstate(invalid="ignore"):
+                pix &= foot.contains(g)
+                pix &= g[..., 1] >= min(treads.levels_m) - LEVEL_BAND_M
+            if not found:
+                labels = labels.copy()
+            labels[pix] = nseg
+            found[nseg] = treads
+            if sizes is not None:
+                sizes.append(int((pix & np.isfinite(points_g[..., 1])).sum()))
+            nseg += 1
     if not found:
         return segmentation, {}
     return Segmentation(labels, segmentation.method, nseg, None if sizes is None else np.asarray(sizes),

@@ -9,7 +9,7 @@ import pytest
 
 from semsynth.learning import shapes
 from semsynth.perception.camera import Camera, Pose
-from semsynth.perception.stairs import find_treads, level_mask, smooth_rows
+from semsynth.perception.stairs import fill_rows, find_treads, level_mask, smooth_rows
 from semsynth.pipeline import Pipeline
 from semsynth.sim import SENSORS, PlacedMesh, SceneSpec, make_scene, render
 from semsynth.sim import primitives as prim
@@ -123,3 +123,50 @@ def test_a_first_step_lower_than_any_riser_is_no_flight(first, second, flight):
     pts = frame.pose.to_ground(cam.backproject(frame.depth))
     t = find_treads(pts[(frame.instance == 0) & np.isfinite(pts[..., 1])])
     assert t.flight == flight, t.why
+
+
+def test_fill_rows_takes_the_nearest_reading_in_the_row():
+    row = np.full((1, 12, 3), np.nan, dtype=np.float32)
+    row[0, 2] = (0.0, -0.2, 2.0)
+    row[0, 5] = (0.1, -0.4, 2.0)
+    out = fill_rows(row, 2)
+    assert out[0, 0, 1] == out[0, 1, 1] == out[0, 3, 1] == np.float32(-0.2)
+    assert out[0, 4, 1] == out[0, 6, 1] == out[0, 7, 1] == np.float32(-0.4)  # 4: nearer to 5
+    assert np.isnan(out[0, 8:]).all()  # more than 2 columns from any reading
+    np.testing.assert_array_equal(out[0, [2, 5]], row[0, [2, 5]])
+
+
+@pytest.mark.parametrize("sensor", SENSOR_NAMES)
+@pytest.mark.parametrize("seed", [3, 5])
+def test_a_stairwell_cut_by_missing_readings_is_one_flight(seed, sensor):
+    """A band of 16 columns without a reading down the middle of the flight (as a stereo
+    sensor's blotch cut rendered room 980028's) leaves two patches, each too narrow for a
+    stairwell: found only when the patches connect through the missing readings."""
+    spec, cam, frame = _stairwell(seed, sensor)
+    flight = next(o.index for o in frame.objects if o.kind == "stairs_down")
+    cols = np.flatnonzero((frame.instance == flight).any(axis=0))
+    c = (int(cols.min()) + int(cols.max())) // 2
+    depth = frame.depth.copy()
+    depth[:, c - 8 : c + 8] = np.nan
+    res = Pipeline(camera=cam, classifier=None).run(depth)
+    down = [s for s in res.scene["segments"] if s["label"] == "stairs_down"]
+    assert len(down) == 1
+    assert (frame.instance[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.9
+
+
+@pytest.mark.parametrize("seed", [3, 5])
+def test_a_dark_stairwell_under_stereo_is_found(seed):
+    """Every object dark under the RealSense model (70 % of its pixels lost, as the flights of
+    rendered rooms 910028 and 940046): 21 % of the flight keeps a reading, in specks too small
+    for a patch. Of make_scene(3..14, "stairs_down") so rendered, 7 of 12 found (none before
+    the bridged pass)."""
+    from semsynth.sim.noise import RealSenseNoise
+
+    spec = make_scene(seed, kind="stairs_down", n_objects=0)
+    cam = Camera.preset("realsense_d435")
+    frame = render(spec, cam, spec.pose, noise=True, seed=seed, sensor=RealSenseNoise(dark_object_fraction=1.0))
+    flight = next(o.index for o in frame.objects if o.kind == "stairs_down")
+    res = Pipeline(camera=cam, classifier=None).run(frame.depth)
+    down = [s for s in res.scene["segments"] if s["label"] == "stairs_down"]
+    assert len(down) == 1
+    assert (frame.instance[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.9

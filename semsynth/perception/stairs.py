@@ -172,7 +172,8 @@ def tread_levels(y: np.ndarray) -> list[float]:
 
 
 def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float = MAX_TILT,
-               row_step: int | None = LEVEL_ROW_STEP_PX, smooth: int | None = LEVEL_SMOOTH_PX) -> np.ndarray:
+               row_step: int | None = LEVEL_ROW_STEP_PX, smooth: int | None = LEVEL_SMOOTH_PX,
+               fill: bool = False) -> np.ndarray:
     """(H, W) bool over an organised ground-frame cloud (H, W, 3): the surface is level there.
 
     The tilt is measured from a point to the one ``step`` rows above it and to the one
@@ -182,13 +183,37 @@ def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float 
     ``row_step`` columns to the left or right, must pass too: a pit's side walls, seen at a
     grazing angle, pass the column test but fall along the row as steeply as the ray does
     (see LEVEL_ROW_STEP_PX); None skips it. ``smooth``: both on the cloud averaged over this
-    many columns of each row (LEVEL_SMOOTH_PX; None: the raw cloud).
+    many columns of each row (LEVEL_SMOOTH_PX; None: the raw cloud). ``fill``: a point without
+    a reading takes the nearest smoothed one's in its row within half the smoothing width
+    (fill_rows), so a point is compared with the surface two rows away even where that pixel
+    has no reading (a dark flight under the RealSense model keeps one pixel in four or five;
+    see pipeline._add_stairwells, which asks for it only where readings are missing). Only
+    points with a reading are called level.
     """
+    seen = np.isfinite(points_g[..., 1])
     if smooth is not None and smooth > 1:
         points_g = smooth_rows(points_g, smooth)
+        if fill:
+            points_g = fill_rows(points_g, smooth // 2)
     out = _level_towards(points_g, step, max_tilt, axis=0)
     if row_step is not None:
         out &= _level_towards(points_g, row_step, max_tilt, axis=1)
+    return out & seen
+
+
+def fill_rows(points: np.ndarray, reach: int) -> np.ndarray:
+    """(H, W, 3): each point without a reading (NaN height) given the nearest one's within
+    ``reach`` columns of it in its row (the left one on a tie); NaN where none is. Along the
+    row, as smooth_rows averages: a tread's edges run along the rows."""
+    out = points.copy()
+    missing = ~np.isfinite(out[..., 1])
+    for k in range(1, min(reach, points.shape[1] - 1) + 1):
+        if not missing.any():
+            break
+        for dst, src in ((np.s_[:, k:], np.s_[:, :-k]), (np.s_[:, :-k], np.s_[:, k:])):
+            take = missing[dst] & np.isfinite(points[src][..., 1])
+            out[dst][take] = points[src][take]
+            missing[dst] &= ~take
     return out
 
 
