@@ -33,6 +33,7 @@ from semsynth.perception.merge import merge_pieces
 from semsynth.perception.segment import Segmentation, SegmentParams, segment
 from semsynth.perception.stairs import (
     LEVEL_BAND_M,
+    LEVEL_STEP_PX,
     Treads,
     find_treads,
     flight_footprint,
@@ -82,6 +83,18 @@ WORK_PIXELS = 640 * 480
 # at 4 m by a Kinect v1 covers ~ 200 px (0.9 m wide x 0.28 m deep, foreshortened), and a
 # flight needs two (find_treads; assumed, from that footprint, not from any one frame).
 MIN_STAIRWELL_PX = 400
+# The level test's column step (stairs.LEVEL_STEP_PX, 2 rows) and, where it finds no flight
+# in a patch, 1 row. A stairwell seen from its top shows each tread as a strip of
+# tread - riser / tan(view) of run (the nose above hides the rest): from 1.7-1.8 m off its
+# edge, a camera 1.0-1.2 m up sees code treads (0.25-0.32 m run, 0.15-0.19 m rise) 1-3 rows
+# tall (the rendered rooms' flights, by that formula and the camera model), so the pixel
+# two rows away lies on the next tread. Two rows first: over one the run is half as long
+# against the same noise (the 1-row step alone lost two RealSense stairwells the 2-row
+# step finds, 940010 and 940028). Measured (rendered rooms 910000, 920000, 940000-980000,
+# 60 each, 133 flights; with find_treads' deepest-tread-farther test): 3 more stairwells
+# (910046 and 970028, RealSense, in the second pass; 970016, Kinect v1), none lost, no
+# stairs on the 280 frames without them nor on the 240 pit rooms of _add_stairwells.
+STAIRWELL_STEPS_PX = (LEVEL_STEP_PX, 1)
 # a stairwell's side walls stand where its treads end; the flight's segment keeps this far
 # inside (its footprint loses 2 x 5 cm of a >= 0.8 m flight: IRC R311.7.1 asks 0.9 m)
 STAIRWELL_WALL_M = 0.05
@@ -652,9 +665,12 @@ def _add_stairwells(
                 y0, x0 = y0 + int(rows.min()), x0 + int(cols.min())
                 h, w = int(rows.max()) - int(rows.min()) + 1, int(cols.max()) - int(cols.min()) + 1
             crop = np.s_[y0 : y0 + h, x0 : x0 + w]
-            level = level_mask(points_g[crop], fill=bridged) & pix[crop]
-            tp = points_g[crop][level]
-            treads = find_treads(tp, below_floor=True)
+            for step in STAIRWELL_STEPS_PX:
+                level = level_mask(points_g[crop], step=step, fill=bridged) & pix[crop]
+                tp = points_g[crop][level]
+                treads = find_treads(tp, below_floor=True)
+                if treads.flight:
+                    break
             if not treads.flight:
                 continue
             # the flight is the hole's part over its treads (their top view: from the top tread's

@@ -170,3 +170,38 @@ def test_a_dark_stairwell_under_stereo_is_found(seed):
     down = [s for s in res.scene["segments"] if s["label"] == "stairs_down"]
     assert len(down) == 1
     assert (frame.instance[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.9
+
+
+def test_a_stairwell_whose_deepest_tread_is_nearer_is_no_flight():
+    """Two level boards below the floor, one riser apart and one run apart: a stairwell when
+    the deeper lies farther (seen from its top), none when the deeper lies nearer (a shallow
+    pit's floor with a heap of its far wall's noisy pixels one riser above it, pit rooms
+    961033 and 981057)."""
+    rng = np.random.default_rng(0)
+
+    def board(y: float, z0: float) -> np.ndarray:
+        x = rng.uniform(-0.5, 0.5, 600)
+        z = rng.uniform(z0, z0 + 0.28, 600)
+        return np.stack([x, np.full(600, y), z], axis=1)
+
+    down = np.concatenate([board(-0.17, 2.0), board(-0.34, 2.3)])
+    assert find_treads(down, below_floor=True).flight
+    pit = np.concatenate([board(-0.17, 2.3), board(-0.34, 2.0)])
+    t = find_treads(pit, below_floor=True)
+    assert not t.flight and "nearer" in t.why
+
+
+def test_a_stairwell_of_thin_strips_is_found_with_the_one_row_step():
+    """Rendered room 970016 (benchmarks/real_frames.py's rendered_room, Kinect v1, 1.77 m off
+    the flight's edge, 1.25 m up): its treads show 2.8, 2.2, 1.8 ... rows each, so the pixel
+    two rows off lies on the next tread; the one-row step finds it (two treads)."""
+    from semsynth.sim import render_worn
+
+    seed = 970016
+    spec = make_scene(seed, kind="stairs_down", furniture=True, styles="held_out")
+    cam, frame = render_worn(spec, "kinect1", seed)
+    res = Pipeline(camera=cam, classifier=None).run(frame.depth)
+    down = [s for s in res.scene["segments"] if s["label"] == "stairs_down"]
+    assert len(down) == 1
+    flight = next(o.index for o in frame.objects if o.kind == "stairs_down")
+    assert (frame.instance[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.5

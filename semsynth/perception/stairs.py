@@ -342,6 +342,16 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
         return Treads(tuple(best), tuple(centres),
                       why=f"treads {lo_run.min():.2f}-{hi_run.max():.2f} m apart along the view", riser_m=riser,
                       first_step=first)
+    if below_floor and middles[0] <= middles[-1]:
+        # seen from its top (its treads below the floor the camera stands on), a flight's
+        # deepest tread lies farther from the camera than its top one (its median distance);
+        # the runs above are taken either way. A shallow pit's far wall, level in a heap of
+        # its noisy pixels one "riser" over the pit's floor, lies beyond that floor: a 0.32 m
+        # pit at 3.3 m under Kinect v1 (pit rooms 961033, 981057: "treads" at -0.12 and
+        # -0.32 m with the 1-row level test, see pipeline.STAIRWELL_STEPS_PX). Measured on
+        # the rendered rooms of STAIRWELL_STEPS_PX: no stairwell found there fails it.
+        return Treads(tuple(best), tuple(centres), why="the deepest tread lies nearer than the top one",
+                      riser_m=riser, first_step=first)
     if below_floor:
         # across the run (perpendicular to the line through the treads' centres)
         c = np.asarray(centres)
