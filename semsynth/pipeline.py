@@ -37,6 +37,7 @@ from semsynth.perception.stairs import (
     Treads,
     find_treads,
     flight_footprint,
+    level_cloud,
     level_mask,
 )
 from semsynth.perception.walls import wall_mask
@@ -641,33 +642,41 @@ def _add_stairwells(
     labels = segmentation.labels
     sizes = None if segmentation.sizes is None else list(segmentation.sizes)
     nseg = segmentation.n_segments
+    # both passes within the box of all hole pixels (the first pass's patches are the same;
+    # the second's unseen pixels bridge inside it): a third to a quarter of a stairwell
+    # frame, and the components, bincounts and masks over the whole frame cost ~5 ms there
+    rows, cols = np.flatnonzero(hole_mask.any(axis=1)), np.flatnonzero(hole_mask.any(axis=0))
+    oy, ox = int(rows[0]), int(cols[0])
+    win = np.s_[oy : int(rows[-1]) + 1, ox : int(cols[-1]) + 1]
+    holes, pts = hole_mask[win], points_g[win]
     first: np.ndarray | None = None  # the first pass's patch of each hole pixel
     for bridged in (False, True):
-        mask = hole_mask | ~np.isfinite(points_g[..., 2]) if bridged else hole_mask
+        mask = holes | ~np.isfinite(pts[..., 2]) if bridged else holes
         n, comp, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-        held = np.bincount(comp[hole_mask], minlength=n)  # hole pixels per patch
+        held = np.bincount(comp[holes], minlength=n)  # hole pixels per patch
         held[0] = 0  # the background
         if first is None:
-            first, n_first = comp[hole_mask], n
+            first, n_first = comp[holes], n
         else:
             # a patch that bridges nothing (its hole pixels one patch of the first pass) was
             # tested there, and one holding a flight found then is done
-            pairs = np.unique(comp[hole_mask].astype(np.int64) * n_first + first)
+            pairs = np.unique(comp[holes].astype(np.int64) * n_first + first)
             held[np.bincount(pairs // n_first, minlength=n) <= 1] = 0
-            held[np.unique(comp[labels >= segmentation.n_segments])] = 0
+            held[np.unique(comp[labels[win] >= segmentation.n_segments])] = 0
         for k in np.flatnonzero(held >= MIN_STAIRWELL_PX).tolist():
             x0, y0, w, h = (int(v) for v in stats[k, :4])
             box = np.s_[y0 : y0 + h, x0 : x0 + w]
-            pix = np.zeros_like(hole_mask)
-            pix[box] = (comp[box] == k) & hole_mask[box] & (labels[box] < 0)
+            pix = np.zeros_like(holes)
+            pix[box] = (comp[box] == k) & holes[box] & (labels[win][box] < 0)
             if bridged:  # the crop: the hole pixels' box, not the unseen pixels' around them
-                rows, cols = np.nonzero(pix[box])
-                y0, x0 = y0 + int(rows.min()), x0 + int(cols.min())
-                h, w = int(rows.max()) - int(rows.min()) + 1, int(cols.max()) - int(cols.min()) + 1
+                r, c = np.nonzero(pix[box])
+                y0, x0 = y0 + int(r.min()), x0 + int(c.min())
+                h, w = int(r.max()) - int(r.min()) + 1, int(c.max()) - int(c.min()) + 1
             crop = np.s_[y0 : y0 + h, x0 : x0 + w]
+            smooth = level_cloud(pts[crop], fill=bridged)  # smoothed once for every step
             for step in STAIRWELL_STEPS_PX:
-                level = level_mask(points_g[crop], step=step, fill=bridged) & pix[crop]
-                tp = points_g[crop][level]
+                level = level_mask(smooth, step=step, smooth=None) & pix[crop]
+                tp = pts[crop][level]
                 treads = find_treads(tp, below_floor=True)
                 if treads.flight:
                     break
@@ -677,16 +686,15 @@ def _add_stairwells(
             # near edge to one run past the bottom one's, 5 cm off the side walls), no deeper than
             # its lowest tread: not the pit's far walls nor a landing beyond (flight_footprint)
             foot = flight_footprint(tp, treads, wall_m=STAIRWELL_WALL_M)
-            g = points_g
             with np.errstate(invalid="ignore"):
-                pix &= foot.contains(g)
-                pix &= g[..., 1] >= min(treads.levels_m) - LEVEL_BAND_M
+                pix &= foot.contains(pts)
+                pix &= pts[..., 1] >= min(treads.levels_m) - LEVEL_BAND_M
             if not found:
                 labels = labels.copy()
-            labels[pix] = nseg
+            labels[win][pix] = nseg
             found[nseg] = treads
             if sizes is not None:
-                sizes.append(int((pix & np.isfinite(points_g[..., 1])).sum()))
+                sizes.append(int((pix & np.isfinite(pts[..., 1])).sum()))
             nseg += 1
     if not found:
         return segmentation, {}

@@ -192,13 +192,19 @@ def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float 
     """
     seen = np.isfinite(points_g[..., 1])
     if smooth is not None and smooth > 1:
-        points_g = smooth_rows(points_g, smooth)
-        if fill:
-            points_g = fill_rows(points_g, smooth // 2)
+        points_g = level_cloud(points_g, smooth, fill)
     out = _level_towards(points_g, step, max_tilt, axis=0)
     if row_step is not None:
         out &= _level_towards(points_g, row_step, max_tilt, axis=1)
     return out & seen
+
+
+def level_cloud(points_g: np.ndarray, smooth: int = LEVEL_SMOOTH_PX, fill: bool = False) -> np.ndarray:
+    """The cloud :func:`level_mask` tests: smoothed along the rows (smooth_rows), and with
+    ``fill`` the points without a reading given their row's nearest (fill_rows). For testing
+    one cloud at several steps: ``level_mask(level_cloud(p), step, smooth=None)``."""
+    out = smooth_rows(points_g, smooth)
+    return fill_rows(out, smooth // 2) if fill else out
 
 
 def fill_rows(points: np.ndarray, reach: int) -> np.ndarray:
