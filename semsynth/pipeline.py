@@ -643,8 +643,10 @@ def _add_stairwells(
     sizes = None if segmentation.sizes is None else list(segmentation.sizes)
     nseg = segmentation.n_segments
     # both passes within the box of all hole pixels (the first pass's patches are the same;
-    # the second's unseen pixels bridge inside it): a third to a quarter of a stairwell
-    # frame, and the components, bincounts and masks over the whole frame cost ~5 ms there
+    # the second's unseen pixels bridge inside it): over whole frames, and each patch
+    # smoothed again for the 1-row step, the two passes took ~1.7 x one pass's time on the
+    # stairwell frames of rendered rooms 910000-910059 (4 alternating runs on a busy
+    # 2-core machine); so, about one pass's (ratios 0.7-2.0 there, median ~1.0)
     rows, cols = np.flatnonzero(hole_mask.any(axis=1)), np.flatnonzero(hole_mask.any(axis=0))
     oy, ox = int(rows[0]), int(cols[0])
     win = np.s_[oy : int(rows[-1]) + 1, ox : int(cols[-1]) + 1]
