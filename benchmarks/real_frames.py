@@ -1,7 +1,7 @@
 """Labels a blind user can trust: the pipeline scored on real frames and held-out rendered rooms.
 
     OMP_NUM_THREADS=1 python benchmarks/real_frames.py [--real DIR] [--rooms 30] [--fusion on|off|FILE] [--weights PT]
-        [--markdown] [--json OUT]
+        [--pits 0] [--markdown] [--json OUT]
 
 Real frames: every folder of ``DIR`` (default ../shared/data/real) with depth.png,
 camera.yaml and frame.json; skipped with a message when the folder is absent. Scoring
@@ -23,6 +23,10 @@ rendered with the Kinect v1, Kinect v2 and RealSense sensor models; the same rul
 the instance truth instead of boxes (a segment is on the object holding at least half of
 its pixels). An object counts when at least MIN_VISIBLE_PX of its pixels have a reading
 and its visible centre lies in the pin area's 0.8-4.0 m: the pipeline cannot draw more.
+
+``--pits N``: N pit rooms (benchmarks/ground_rooms.py's pit_room: a drop 0.3-1.2 m deep
+ahead, no stairs, seeds --seed + 500 + i), the frames on which a stairs label is a false
+alarm: a stairwell's treads are looked for in every hole.
 """
 
 from __future__ import annotations
@@ -204,6 +208,24 @@ def room_truth(spec, frame) -> tuple[list[dict], list[np.ndarray]]:
     return objects, masks
 
 
+def run_pits(n: int, pipe_kwargs: dict, seed0: int) -> list[str]:
+    """The pit rooms (no stairs) on which some segment is labelled stairs."""
+    from ground_rooms import pit_room
+
+    from semsynth.pipeline import Pipeline
+
+    pipes: dict[str, Pipeline] = {}
+    alarms = []
+    for i in range(n):
+        name, sensor, cam, frame, _ = pit_room(i, seed0)
+        if sensor not in pipes:
+            pipes[sensor] = Pipeline(camera=cam, **pipe_kwargs)
+        res = pipes[sensor].run(frame.depth, name=name)
+        if any(s["label"] in STAIRS for s in res.scene["segments"]):
+            alarms.append(name)
+    return alarms
+
+
 def run_rooms(n: int, pipe_kwargs: dict, seed0: int = 910_000) -> list[FrameScore]:
     from semsynth.io.outputs import segment_image
     from semsynth.pipeline import Pipeline
@@ -324,6 +346,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--real", type=Path, default=DEFAULT_REAL, help="folder of real frames (frame.json each)")
     ap.add_argument("--rooms", type=int, default=30, help="held-out rendered rooms (0: none)")
+    ap.add_argument("--pits", type=int, default=0, help="pit rooms (no stairs) for stairs false alarms")
     ap.add_argument("--seed", type=int, default=910_000, help="first rendered room's seed (910000: the table's)")
     ap.add_argument("--no-classify", action="store_true", help="geometry only (everything unlabelled)")
     ap.add_argument("--no-merge", action="store_true", help="keep the segmentation's pieces (no whole-object merge)")
@@ -353,6 +376,11 @@ def main(argv: list[str] | None = None) -> int:
         out["rooms"] = summarise(rooms)
         print(table(f"Held-out rendered rooms ({len(rooms)}: held-out furniture styles, "
                     f"sensors {', '.join(ROOM_SENSORS)})", out["rooms"], args.markdown))
+    if args.pits > 0:
+        alarms = run_pits(args.pits, kw, args.seed)
+        out["pits"] = {"rooms": args.pits, "stairs_false_alarm_frames": alarms}
+        print(f"pit rooms (seeds {args.seed + 500}-{args.seed + 500 + args.pits - 1}): stairs false alarms on "
+              f"{len(alarms)}/{args.pits} frames" + (f" ({', '.join(alarms)})" if alarms else ""))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(out, indent=1, default=float))
