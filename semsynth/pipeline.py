@@ -33,9 +33,11 @@ from semsynth.perception.merge import merge_pieces
 from semsynth.perception.segment import Segmentation, SegmentParams, segment
 from semsynth.perception.stairs import (
     LEVEL_BAND_M,
+    LEVEL_STEP_PX,
     Treads,
     find_treads,
     flight_footprint,
+    level_cloud,
     level_mask,
 )
 from semsynth.perception.walls import wall_mask
@@ -82,6 +84,18 @@ WORK_PIXELS = 640 * 480
 # at 4 m by a Kinect v1 covers ~ 200 px (0.9 m wide x 0.28 m deep, foreshortened), and a
 # flight needs two (find_treads; assumed, from that footprint, not from any one frame).
 MIN_STAIRWELL_PX = 400
+# The level test's column step (stairs.LEVEL_STEP_PX, 2 rows) and, where it finds no flight
+# in a patch, 1 row. A stairwell seen from its top shows each tread as a strip of
+# tread - riser / tan(view) of run (the nose above hides the rest): from 1.7-1.8 m off its
+# edge, a camera 1.0-1.2 m up sees code treads (0.25-0.32 m run, 0.15-0.19 m rise) 1-3 rows
+# tall (the rendered rooms' flights, by that formula and the camera model), so the pixel
+# two rows away lies on the next tread. Two rows first: over one the run is half as long
+# against the same noise (the 1-row step alone lost two RealSense stairwells the 2-row
+# step finds, 940010 and 940028). Measured (rendered rooms 910000, 920000, 940000-980000,
+# 60 each, 133 flights; with find_treads' deepest-tread-farther test): 3 more stairwells
+# (910046 and 970028, RealSense, in the second pass; 970016, Kinect v1), none lost, no
+# stairs on the 280 frames without them nor on the 240 pit rooms of _add_stairwells.
+STAIRWELL_STEPS_PX = (LEVEL_STEP_PX, 1)
 # a stairwell's side walls stand where its treads end; the flight's segment keeps this far
 # inside (its footprint loses 2 x 5 cm of a >= 0.8 m flight: IRC R311.7.1 asks 0.9 m)
 STAIRWELL_WALL_M = 0.05
@@ -602,42 +616,88 @@ def _add_stairwells(
 ) -> tuple[Segmentation, dict[int, Treads]]:
     """Stairs going down as segments of their own: each patch of hole pixels whose points
     make a descending flight (treads one riser, two risers, ... below the floor) gets the
-    next segment id. Other holes stay holes. Returns the segmentation and the flights by id."""
+    next segment id. Other holes stay holes. Returns the segmentation and the flights by id.
+
+    Patches first as the hole pixels connect; then, where no flight was found there, the
+    hole pixels that connect through pixels without a reading, whose level test also looks
+    across them (level_mask's ``fill``). A pixel without a reading is unknown, not the
+    hole's edge: a stereo sensor's blotches cut a flight into patches too narrow for a
+    stairwell each (rendered room 980028, RealSense: 0.53 and 0.41 m), and on a dark flight
+    it keeps one pixel in four or five (the RealSense model's dark objects: 910028, 940046,
+    20-25 % of the flight's pixels), in patches of a few pixels each, whose neighbours two
+    rows or ten columns away mostly have no reading. Only as a second pass: the pit walls
+    and floor beyond that the wider patches take in bury the treads of some flights the
+    first pass finds (960046, RealSense: alone, it found 2 of its 3 treads), and looking
+    across missing readings makes more of a far pit wall level under the RealSense noise
+    (a 0.32 m pit at 3.1 m, pit room 961053: a second "tread" 0.12 m down). Measured on the
+    rendered rooms 910000, 920000 and 940000-980000 (60 each; 133 flights): the two passes
+    find 3 more stairwells (these three) and lose none, no stairs on the 280 frames without
+    them nor on 240 pit rooms (benchmarks/ground_rooms.py's pit_room, seeds 951000-981059);
+    the bridged pass alone found one more and lost 960046, the fill alone changed nothing."""
     import cv2
 
     if hole_mask is None or hole_mask.sum() < MIN_STAIRWELL_PX:
         return segmentation, {}
-    n, comp, stats, _ = cv2.connectedComponentsWithStats(hole_mask.astype(np.uint8), connectivity=8)
     found: dict[int, Treads] = {}
     labels = segmentation.labels
     sizes = None if segmentation.sizes is None else list(segmentation.sizes)
     nseg = segmentation.n_segments
-    for k in range(1, n):
-        if stats[k, cv2.CC_STAT_AREA] < MIN_STAIRWELL_PX:
-            continue
-        pix = (comp == k) & (labels < 0)
-        x0, y0, w, h = (int(v) for v in stats[k, :4])
-        crop = np.s_[y0 : y0 + h, x0 : x0 + w]
-        level = level_mask(points_g[crop]) & pix[crop]
-        tp = points_g[crop][level]
-        treads = find_treads(tp, below_floor=True)
-        if not treads.flight:
-            continue
-        # the flight is the hole's part over its treads (their top view: from the top tread's
-        # near edge to one run past the bottom one's, 5 cm off the side walls), no deeper than
-        # its lowest tread: not the pit's far walls nor a landing beyond (flight_footprint)
-        foot = flight_footprint(tp, treads, wall_m=STAIRWELL_WALL_M)
-        g = points_g
-        with np.errstate(invalid="ignore"):
-            pix &= foot.contains(g)
-            pix &= g[..., 1] >= min(treads.levels_m) - LEVEL_BAND_M
-        if not found:
-            labels = labels.copy()
-        labels[pix] = nseg
-        found[nseg] = treads
-        if sizes is not None:
-            sizes.append(int((pix & np.isfinite(points_g[..., 1])).sum()))
-        nseg += 1
+    # both passes within the box of all hole pixels (the first pass's patches are the same;
+    # the second's unseen pixels bridge inside it): over whole frames, and each patch
+    # smoothed again for the 1-row step, the two passes took ~1.7 x one pass's time on the
+    # stairwell frames of rendered rooms 910000-910059 (4 alternating runs on a busy
+    # 2-core machine); so, about one pass's (ratios 0.7-2.0 there, median ~1.0)
+    rows, cols = np.flatnonzero(hole_mask.any(axis=1)), np.flatnonzero(hole_mask.any(axis=0))
+    oy, ox = int(rows[0]), int(cols[0])
+    win = np.s_[oy : int(rows[-1]) + 1, ox : int(cols[-1]) + 1]
+    holes, pts = hole_mask[win], points_g[win]
+    first: np.ndarray | None = None  # the first pass's patch of each hole pixel
+    for bridged in (False, True):
+        mask = holes | ~np.isfinite(pts[..., 2]) if bridged else holes
+        n, comp, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+        held = np.bincount(comp[holes], minlength=n)  # hole pixels per patch
+        held[0] = 0  # the background
+        if first is None:
+            first, n_first = comp[holes], n
+        else:
+            # a patch that bridges nothing (its hole pixels one patch of the first pass) was
+            # tested there, and one holding a flight found then is done
+            pairs = np.unique(comp[holes].astype(np.int64) * n_first + first)
+            held[np.bincount(pairs // n_first, minlength=n) <= 1] = 0
+            held[np.unique(comp[labels[win] >= segmentation.n_segments])] = 0
+        for k in np.flatnonzero(held >= MIN_STAIRWELL_PX).tolist():
+            x0, y0, w, h = (int(v) for v in stats[k, :4])
+            box = np.s_[y0 : y0 + h, x0 : x0 + w]
+            pix = np.zeros_like(holes)
+            pix[box] = (comp[box] == k) & holes[box] & (labels[win][box] < 0)
+            if bridged:  # the crop: the hole pixels' box, not the unseen pixels' around them
+                r, c = np.nonzero(pix[box])
+                y0, x0 = y0 + int(r.min()), x0 + int(c.min())
+                h, w = int(r.max()) - int(r.min()) + 1, int(c.max()) - int(c.min()) + 1
+            crop = np.s_[y0 : y0 + h, x0 : x0 + w]
+            smooth = level_cloud(pts[crop], fill=bridged)  # smoothed once for every step
+            for step in STAIRWELL_STEPS_PX:
+                level = level_mask(smooth, step=step, smooth=None) & pix[crop]
+                tp = pts[crop][level]
+                treads = find_treads(tp, below_floor=True)
+                if treads.flight:
+                    break
+            if not treads.flight:
+                continue
+            # the flight is the hole's part over its treads (their top view: from the top tread's
+            # near edge to one run past the bottom one's, 5 cm off the side walls), no deeper than
+            # its lowest tread: not the pit's far walls nor a landing beyond (flight_footprint)
+            foot = flight_footprint(tp, treads, wall_m=STAIRWELL_WALL_M)
+            with np.errstate(invalid="ignore"):
+                pix &= foot.contains(pts)
+                pix &= pts[..., 1] >= min(treads.levels_m) - LEVEL_BAND_M
+            if not found:
+                labels = labels.copy()
+            labels[win][pix] = nseg
+            found[nseg] = treads
+            if sizes is not None:
+                sizes.append(int((pix & np.isfinite(pts[..., 1])).sum()))
+            nseg += 1
     if not found:
         return segmentation, {}
     return Segmentation(labels, segmentation.method, nseg, None if sizes is None else np.asarray(sizes),

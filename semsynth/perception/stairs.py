@@ -172,7 +172,8 @@ def tread_levels(y: np.ndarray) -> list[float]:
 
 
 def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float = MAX_TILT,
-               row_step: int | None = LEVEL_ROW_STEP_PX, smooth: int | None = LEVEL_SMOOTH_PX) -> np.ndarray:
+               row_step: int | None = LEVEL_ROW_STEP_PX, smooth: int | None = LEVEL_SMOOTH_PX,
+               fill: bool = False) -> np.ndarray:
     """(H, W) bool over an organised ground-frame cloud (H, W, 3): the surface is level there.
 
     The tilt is measured from a point to the one ``step`` rows above it and to the one
@@ -182,13 +183,43 @@ def level_mask(points_g: np.ndarray, step: int = LEVEL_STEP_PX, max_tilt: float 
     ``row_step`` columns to the left or right, must pass too: a pit's side walls, seen at a
     grazing angle, pass the column test but fall along the row as steeply as the ray does
     (see LEVEL_ROW_STEP_PX); None skips it. ``smooth``: both on the cloud averaged over this
-    many columns of each row (LEVEL_SMOOTH_PX; None: the raw cloud).
+    many columns of each row (LEVEL_SMOOTH_PX; None: the raw cloud). ``fill``: a point without
+    a reading takes the nearest smoothed one's in its row within half the smoothing width
+    (fill_rows), so a point is compared with the surface two rows away even where that pixel
+    has no reading (a dark flight under the RealSense model keeps one pixel in four or five;
+    see pipeline._add_stairwells, which asks for it only where readings are missing). Only
+    points with a reading are called level.
     """
+    seen = np.isfinite(points_g[..., 1])
     if smooth is not None and smooth > 1:
-        points_g = smooth_rows(points_g, smooth)
+        points_g = level_cloud(points_g, smooth, fill)
     out = _level_towards(points_g, step, max_tilt, axis=0)
     if row_step is not None:
         out &= _level_towards(points_g, row_step, max_tilt, axis=1)
+    return out & seen
+
+
+def level_cloud(points_g: np.ndarray, smooth: int = LEVEL_SMOOTH_PX, fill: bool = False) -> np.ndarray:
+    """The cloud :func:`level_mask` tests: smoothed along the rows (smooth_rows), and with
+    ``fill`` the points without a reading given their row's nearest (fill_rows). For testing
+    one cloud at several steps: ``level_mask(level_cloud(p), step, smooth=None)``."""
+    out = smooth_rows(points_g, smooth)
+    return fill_rows(out, smooth // 2) if fill else out
+
+
+def fill_rows(points: np.ndarray, reach: int) -> np.ndarray:
+    """(H, W, 3): each point without a reading (NaN height) given the nearest one's within
+    ``reach`` columns of it in its row (the left one on a tie); NaN where none is. Along the
+    row, as smooth_rows averages: a tread's edges run along the rows."""
+    out = points.copy()
+    missing = ~np.isfinite(out[..., 1])
+    for k in range(1, min(reach, points.shape[1] - 1) + 1):
+        if not missing.any():
+            break
+        for dst, src in ((np.s_[:, k:], np.s_[:, :-k]), (np.s_[:, :-k], np.s_[:, k:])):
+            take = missing[dst] & np.isfinite(points[src][..., 1])
+            out[dst][take] = points[src][take]
+            missing[dst] &= ~take
     return out
 
 
@@ -317,6 +348,16 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
         return Treads(tuple(best), tuple(centres),
                       why=f"treads {lo_run.min():.2f}-{hi_run.max():.2f} m apart along the view", riser_m=riser,
                       first_step=first)
+    if below_floor and middles[0] <= middles[-1]:
+        # seen from its top (its treads below the floor the camera stands on), a flight's
+        # deepest tread lies farther from the camera than its top one (its median distance);
+        # the runs above are taken either way. A shallow pit's far wall, level in a heap of
+        # its noisy pixels one "riser" over the pit's floor, lies beyond that floor: a 0.32 m
+        # pit at 3.3 m under Kinect v1 (pit rooms 961033, 981057: "treads" at -0.12 and
+        # -0.32 m with the 1-row level test, see pipeline.STAIRWELL_STEPS_PX). Measured on
+        # the rendered rooms of STAIRWELL_STEPS_PX: no stairwell found there fails it.
+        return Treads(tuple(best), tuple(centres), why="the deepest tread lies nearer than the top one",
+                      riser_m=riser, first_step=first)
     if below_floor:
         # across the run (perpendicular to the line through the treads' centres)
         c = np.asarray(centres)
