@@ -14,6 +14,10 @@ treads; probabilities are compared to 1e-6 (a batch of other size may round diff
 ``--unclassified-ok``: a segment this checkout did not classify (raw_label null on a wall
 or a stairwell, see Pipeline._classify) may differ from the reference in raw_label and
 prob; the labels, treads and pins must still be the same.
+``--unsure-ok``: a segment the reference gave a probability under the pipeline's threshold
+may differ in raw_label and prob (the classifier skips the views that cannot make a label
+sure: Classifier.network_outputs' ``sure_at``, so such a segment keeps its first view's
+answer); its label, label_reason and treads, and the pins, must still be the same.
 """
 
 from __future__ import annotations
@@ -72,6 +76,8 @@ def main() -> int:
     g.add_argument("--compare", type=Path)
     ap.add_argument("--unclassified-ok", action="store_true",
                     help="ignore raw_label and prob where this checkout did not classify (walls, stairwells)")
+    ap.add_argument("--unsure-ok", action="store_true",
+                    help="ignore raw_label and prob where the reference's prob is under the threshold")
     args = ap.parse_args()
     got = outputs(args.real, args.frames)
     if args.write:
@@ -79,6 +85,11 @@ def main() -> int:
                             segments=json.dumps({k: v[1] for k, v in got.items()}))
         print(f"{len(got)} frames written to {args.write}")
         return 0
+    threshold = None
+    if args.unsure_ok:
+        from semsynth.pipeline import Pipeline
+
+        threshold = Pipeline().prob_threshold
     ref = np.load(args.compare)
     ref_segs = json.loads(str(ref["segments"]))
     bad = []
@@ -91,6 +102,10 @@ def main() -> int:
         want = ref_segs[name]
         if args.unclassified_ok and len(segs) == len(want):
             segs = [dict(s, raw_label=w["raw_label"], prob=w["prob"]) if _unclassified(s) else s
+                    for s, w in zip(segs, want, strict=True)]
+        if threshold is not None and len(segs) == len(want):
+            segs = [dict(s, raw_label=w["raw_label"], prob=w["prob"])
+                    if w["prob"] is not None and s["prob"] is not None and w["prob"] < threshold else s
                     for s, w in zip(segs, want, strict=True)]
         if [{k: s[k] for k in FIELDS} for s in segs] != [{k: s[k] for k in FIELDS} for s in want]:
             bad.append(f"{name}: segments differ ({len(segs)} against {len(want)})")

@@ -386,8 +386,11 @@ class Pipeline:
         results: list[Prediction | None] = [None] * len(segments)
         ask = [i for i, s in enumerate(segments) if s.id not in walls and s.id not in stairwells]
         if self.classifier is not None and ask:
-            # ground-frame points (y up); the classifier turns them to its +z-up frame
-            preds = self.classifier.predict_batch([segments[i].points for i in ask], frame="ground")
+            # ground-frame points (y up); the classifier turns them to its +z-up frame. The
+            # shipped one skips the views that cannot make a label sure at prob_threshold
+            # (Classifier.network_outputs): the same labels, half the network for most clouds
+            kw = {"sure_at": self.prob_threshold} if getattr(self.classifier, "skips_views", False) else {}
+            preds = self.classifier.predict_batch([segments[i].points for i in ask], frame="ground", **kw)
             for i, r in zip(ask, preds, strict=True):
                 results[i] = r
         no_treads = Treads()

@@ -277,3 +277,25 @@ def test_resamples_are_the_seeded_ones_in_every_thread(clf):
     with ThreadPoolExecutor(4) as pool:
         got = list(pool.map(lambda c: clf._prepare(c, "ground", None)[0], clouds))
     assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+
+
+def test_sure_at_skips_only_views_that_cannot_matter(clf, held_out_whole):
+    """``sure_at``: a cloud keeps its first view alone only where no mean over the two views
+    could reach the threshold (first view under 2 x 0.85 - 1); the others get both views,
+    the same probabilities; sure or not is the same for every cloud."""
+    rng = np.random.default_rng(7)  # blobs and slabs of no furniture: the network is unsure
+    clouds = [p for _, p in held_out_whole[:30]] + [rng.random((800, 3)) * rng.uniform(0.2, 2.0, 3) for _ in range(20)]
+    full = clf.predict_batch(clouds)
+    lazy = clf.predict_batch(clouds, sure_at=0.85)
+    one = load_default(views=1, fusion=False).predict_batch(clouds)  # view 0 alone: the same draw
+    assert clf.skips_views and clf.views == 2
+    skipped = 0
+    for f, z, o in zip(full, lazy, one, strict=True):
+        if o.prob < 0.70 - 1e-4:
+            skipped += 1
+            assert z.label == o.label and z.prob == pytest.approx(o.prob, abs=1e-6)
+            assert f.prob < 0.85
+        else:
+            assert z.label == f.label and z.prob == pytest.approx(f.prob, abs=1e-6)
+    assert 0 < skipped < len(clouds)
+    assert not load_default(views=1).skips_views  # nothing to skip with one view

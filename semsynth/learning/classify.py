@@ -173,17 +173,29 @@ class Classifier:
         """(views, points, 3) normalised network inputs of one cloud, and its first
         resample in metres (what the size features are measured on). ``normalise=False``
         leaves the views in metres, for :func:`normalize_views` over a whole batch."""
+        arr = self._checked(points, frame, source)
+        out, first = self._views(arr, frame, range(self.views))
+        return (normalize_views(out) if normalise else out), first
+
+    def _checked(self, points, frame: str, source: str | None) -> np.ndarray:
+        """One cloud as float32 (N, 3), checked (:func:`check_points`, the frame, not one point)."""
         arr = check_points(points, source)
         if frame not in ("zup", "ground"):
             raise InputError(f"frame must be 'zup' or 'ground', got {frame!r}")
-        n = self.points
         # (one point repeated: no point differs from the first; a frame change keeps that)
         probe = arr[:: max(1, len(arr) // 1000)]
         if not (probe != probe[0]).any() and not (arr != arr[0]).any():
             raise InputError("all points are the same point", source)
-        out = np.empty((self.views, n, 3), np.float32)
+        return arr
+
+    def _views(self, arr: np.ndarray, frame: str, views: Sequence[int]) -> tuple[np.ndarray, np.ndarray | None]:
+        """The views ``views`` of one checked cloud in metres, (len(views), points, 3), and
+        view 0's resample before its turn (None when view 0 is not among them). Each view
+        draws from its own seeded generator, so a view is the same whichever others are taken."""
+        n = self.points
+        out = np.empty((len(views), n, 3), np.float32)
         first = None
-        for v in range(self.views):
+        for k, v in enumerate(views):
             # fixed seed: the same cloud always gets the same answer. The resample draws
             # indices only, so it is taken first and only its n points change frame (the
             # same points as turning the whole cloud first, at a fraction of the copy)
@@ -192,8 +204,8 @@ class Classifier:
                 sub = ground_to_zup(sub)
             if v == 0:
                 first = sub
-            np.matmul(sub, self._turns[v], out=out[v])
-        return (normalize_views(out) if normalise else out), first
+            np.matmul(sub, self._turns[v], out=out[k])
+        return out, first
 
     def _view_rng(self, v: int) -> np.random.Generator:
         """This thread's generator for view ``v``, in the state np.random.default_rng(v)
@@ -216,13 +228,19 @@ class Classifier:
         """Classify one (N, 3) cloud (metres, +z up unless ``frame="ground"``)."""
         return self.predict_batch([points], frame=frame)[0]
 
-    def predict_batch(self, clouds: Sequence, frame: str = "zup") -> list[Prediction]:
-        """Classify several clouds in one forward pass (each resampled to ``self.points``)."""
+    def predict_batch(self, clouds: Sequence, frame: str = "zup", sure_at: float | None = None) -> list[Prediction]:
+        """Classify several clouds in one forward pass (each resampled to ``self.points``).
+
+        ``sure_at``: the probability the caller will take a label at (the pipeline's
+        threshold). Where it is given, a cloud's later views are skipped when its first
+        leaves every class so far under it that no mean over all the views could reach it
+        (see :meth:`network_outputs`): its ``prob`` and ``label`` are then the first view's,
+        still under ``sure_at``. None: every view of every cloud, as before."""
         if isinstance(clouds, np.ndarray) and clouds.ndim == 2:
             raise InputError("predict_batch takes a list of (N, 3) clouds; use predict for one cloud")
         if len(clouds) == 0:
             return []
-        prob, first, counts = self.network_outputs(clouds, frame)
+        prob, first, counts = self.network_outputs(clouds, frame, sure_at=sure_at)
         fused = self.fusion is not None and frame == "ground"
         if fused:  # the second stage: network probabilities + the segment's geometry
             sems, names = self.fusion.predict_proba(prob, first, counts), OUTPUT_SEMANTIC
@@ -242,11 +260,24 @@ class Classifier:
                                   {c: float(v) for c, v in zip(names, sem, strict=True)}))
         return out
 
-    def network_outputs(self, clouds: Sequence, frame: str = "zup") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def network_outputs(self, clouds: Sequence, frame: str = "zup", sure_at: float | None = None,
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The network's own view of several clouds: (M, n_out) output probabilities
         (temperature applied, averaged over the views), (M, points, 3) each cloud's first
         resample in metres, +z up (what the size and fusion features are measured on), and
-        (M,) each cloud's point count."""
+        (M,) each cloud's point count.
+
+        ``sure_at`` (see :meth:`skips_views`): the first view of every cloud goes first, and
+        the others only for the clouds whose first view gives some semantic class at least
+        ``views * sure_at - (views - 1)``: below that even views at probability 1 leave the
+        mean under ``sure_at``, so no class of theirs can be sure. Those clouds keep their
+        first view's probabilities. On the real Kinect frame 6 of its 9 clouds, and 61 of
+        the 102 clouds of the 8 real frames and benchmarks/pipeline.py's 20 rendered frames
+        (views 2, threshold 0.85: first view under 0.70; none of them reached 0.85 on two).
+        The network runs twice then (9 clouds, then 3: 4.25 against 4.79 ms for the 18 in
+        one pass, measured here, thread time: each pass costs ~0.5 ms besides its clouds)."""
+        if sure_at is not None and self.skips_views:
+            return self._outputs_lazy(clouds, frame, float(sure_at))
         prepared = [self._prepare(c, frame, f"cloud {i}", normalise=False) for i, c in enumerate(clouds)]
         counts = np.array([len(c) for c in clouds], np.int64)
         x = normalize_views(np.concatenate([p for p, _ in prepared]))
@@ -258,11 +289,45 @@ class Classifier:
         # the real Kinect frame but the pipeline no faster: its other stages lost as much
         # (measured here with benchmarks/pipeline.py --only-real: transform +0.5-1 ms,
         # ground +1 ms; the allocator keeps less memory mapped between frames, assumed)
-        with torch.inference_mode():
-            logits = self.model(torch.from_numpy(x), size)[0]
-            prob = torch.softmax(logits / self.temperature, dim=1).numpy()
+        prob = self._forward(x, size)
         return prob.reshape(len(clouds), self.views, -1).mean(axis=1), first, counts
 
+    @property
+    def skips_views(self) -> bool:
+        """Whether ``sure_at`` can skip views: several views, no fusion head (it reads every
+        probability) and no ``other`` output (the pipeline's label_reason tells ``other``
+        from ``below_threshold`` by the best class, which a skipped view could change)."""
+        return self.views > 1 and self.fusion is None and str(OTHER) not in self.classes
+
+    def _forward(self, x: np.ndarray, size: torch.Tensor | None) -> np.ndarray:
+        """Output probabilities (temperature applied) of normalised network inputs."""
+        with torch.inference_mode():
+            logits = self.model(torch.from_numpy(x), size)[0]
+            return torch.softmax(logits / self.temperature, dim=1).numpy()
+
+    def _outputs_lazy(self, clouds: Sequence, frame: str, sure_at: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`network_outputs` with ``sure_at``: the first views, then the rest where
+        they could matter. The views are drawn as in one pass (each from its own seeded
+        generator) and averaged by the same mean; only the GEMMs' batches differ."""
+        arrs = [self._checked(c, frame, f"cloud {i}") for i, c in enumerate(clouds)]
+        counts = np.array([len(a) for a in arrs], np.int64)
+        firsts = [self._views(a, frame, (0,)) for a in arrs]
+        first = np.stack([s for _, s in firsts])
+        size = size_features(first) if self.model.n_size else None
+        p0 = self._forward(normalize_views(np.concatenate([v for v, _ in firsts])), size)
+        v = self.views
+        # a margin of 1e-4 for the float32 sums of the semantic classes and the mean
+        bound = v * sure_at - (v - 1) - 1e-4
+        more = np.flatnonzero((p0 @ self._to_semantic).max(axis=1) >= bound)
+        prob = p0
+        if more.size:
+            rest = range(1, v)
+            x = normalize_views(np.concatenate([self._views(arrs[i], frame, rest)[0] for i in more]))
+            pr = self._forward(x, None if size is None else size[more].repeat_interleave(v - 1, dim=0))
+            both = np.concatenate([p0[more][:, None], pr.reshape(more.size, v - 1, -1)], axis=1)
+            prob = p0.copy()
+            prob[more] = both.mean(axis=1)
+        return prob, first, counts
 
 def normalize_views(views: np.ndarray) -> np.ndarray:
     """:func:`semsynth.learning.pointnet.normalize` of every cloud of a (B, N, 3) float32
