@@ -3,6 +3,8 @@ front with the wall visible behind it is no wall."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from semsynth.perception.camera import Camera, Pose
@@ -116,14 +118,43 @@ def test_walls_apart_in_one_pass_is_the_two_pass_segmentation(real_depth_path):
         res = pipe.run(depth)
         pts = res.ground.pose.to_ground(cam.backproject(res.depth))
         occ = res.ground.occupied()
-        apart, (want, k, sizes) = _two_pass(pts, occ, res.ground.pose.height_m, pipe.segment_params)
-        got = segment(pts, occ, "fast", pipe.segment_params, res.ground.pose.height_m, apart=apart)
+        two = dataclasses.replace(pipe.segment_params, apart_layer=False)
+        apart, (want, k, sizes) = _two_pass(pts, occ, res.ground.pose.height_m, two)
+        got = segment(pts, occ, "fast", two, res.ground.pose.height_m, apart=apart)
         np.testing.assert_array_equal(got.labels, want)
         assert got.n_segments == k
         np.testing.assert_array_equal(got.sizes, sizes)
         assert set(got.apart_ids) == _wall_segments(got, apart)
         n_walls += len(got.apart_ids)
     assert n_walls >= 2  # the check saw wall segments, not only frames without walls
+
+
+def test_walls_as_a_layer_of_one_pass(real_depth_path):
+    """The default (SegmentParams.apart_layer): one pass, the blocks mostly on a wall a layer
+    of their own. No segment mixes the layers, the wall segments are those mostly on the
+    wall, and the segmentation is the two-pass one but for the blocks along the wall's edge."""
+    from semsynth.io.depthio import load_depth
+    from semsynth.perception.segment import agreement, segment
+    from semsynth.pipeline import _wall_segments
+
+    cam = Camera.preset("kinect1")
+    pipe = Pipeline(camera=cam, classifier=None)
+    res = pipe.run(load_depth(real_depth_path, cam))
+    pts = res.ground.pose.to_ground(cam.backproject(res.depth))
+    occ = res.ground.occupied() & np.isfinite(pts[..., 1])
+    apart = wall_mask(pts, occ, floor=res.ground.mask) & occ
+    assert pipe.segment_params.apart_layer
+    got = segment(pts, occ, "fast", pipe.segment_params, res.ground.pose.height_m, apart=apart)
+    two = segment(pts, occ, "fast", dataclasses.replace(pipe.segment_params, apart_layer=False),
+                  res.ground.pose.height_m, apart=apart)
+    assert got.apart_ids and set(got.apart_ids) == _wall_segments(got, apart)
+    lab = got.labels
+    on_wall = np.isin(lab, got.apart_ids)
+    assert apart[on_wall].mean() > 0.9 and apart[(lab >= 0) & ~on_wall].mean() < 0.1
+    # measured 0.930 here (the lowest of the 8 frames with walls among the real ones and
+    # benchmarks/pipeline.py's 20 rendered ones; median 0.985): a block half on the wall
+    # goes to the wall whole, and a piece of the segment beside it may come off
+    assert agreement(two.labels, got.labels).ari > 0.9
 
 
 def test_a_wardrobe_with_no_wall_in_range_behind_it_is_no_wall():

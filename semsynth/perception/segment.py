@@ -65,6 +65,18 @@ class SegmentParams:
     # join the curtain behind it, 0.2 keeps it whole and the demo's table top too.
     flat_dy_m: float = 0.03
     min_grazing_sine: float = 0.2
+    # segment()'s ``apart`` pixels (walls), fast method: True, one pass over the frame with
+    # the blocks that are at least half apart pixels as a layer linked to nothing else
+    # (_fast_blocks' ``layer``); False, each layer segmented on its own (two passes: the
+    # apart pixels' blocks then hold only them). Measured here: segment() on the real
+    # Kinect frame 8.3 -> 5.3 ms (thread time, median of 100 interleaved calls); against the
+    # two passes, adjusted Rand index median 0.985, lowest 0.930 (that frame) over the 8
+    # frames with walls among the 8 real frames and benchmarks/pipeline.py's 20 rendered
+    # ones; benchmarks/real_frames.py, rooms 910000 and 920000 (60 each) and the 8 real
+    # frames: right, wrong, unlabelled, flights and false alarms unchanged, one more extra
+    # piece (room 920044). A block counted the layer's only when all its occupied pixels are
+    # apart gave a median 0.974, lowest 0.873: at least half it is.
+    apart_layer: bool = True
 
 
 @dataclass
@@ -132,6 +144,8 @@ class _Blocks:
     counts: np.ndarray  # exact pixels per segment (k,)
     far: tuple[np.ndarray, np.ndarray]  # rows, columns of the pixels a depth edge drops
     block: int
+    # (hb, wb) bool: the blocks of the ``layer`` pixels (_fast_blocks), None without a layer
+    layer: np.ndarray | None = None
 
 
 def _fast(
@@ -181,9 +195,14 @@ def _join_components(n: int, ea: np.ndarray, ec: np.ndarray) -> tuple[int, np.nd
 
 
 def _fast_blocks(
-    points: np.ndarray, occ: np.ndarray, p: SegmentParams, camera_height_m: float | None = None
+    points: np.ndarray, occ: np.ndarray, p: SegmentParams, camera_height_m: float | None = None,
+    layer: np.ndarray | None = None,
 ) -> _Blocks:
-    """:func:`_fast` up to the pixels: its segments on the block grid."""
+    """:func:`_fast` up to the pixels: its segments on the block grid.
+
+    ``layer``: occupied pixels of a layer of their own (walls: :func:`segment`'s ``apart``).
+    A block belongs to the layer when at least half of its occupied pixels do, and blocks
+    link only within their layer, so no segment holds blocks of both."""
     h, w = occ.shape
     b = max(1, int(p.block))
     hb, wb = -(-h // b), -(-w // b)
@@ -197,8 +216,14 @@ def _fast_blocks(
     frac = cv2.resize(oo, (wb, hb), interpolation=cv2.INTER_AREA)
     has = frac > 0
     none = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
+    in_layer = None
+    if layer is not None:
+        ll = np.zeros((hb * b, wb * b), dtype=np.float32)
+        ll[:h, :w] = layer
+        # the layer's share of the block's occupied pixels, at least half (both means over b x b)
+        in_layer = has & (cv2.resize(ll, (wb, hb), interpolation=cv2.INTER_AREA) * 2 >= frac)
     if not has.any():
-        return _Blocks(np.full((hb, wb), -1, dtype=np.int32), 0, np.zeros(0, dtype=np.int64), none, b)
+        return _Blocks(np.full((hb, wb), -1, dtype=np.int32), 0, np.zeros(0, dtype=np.int64), none, b, in_layer)
     # block means; an empty block is 0 / 0 = NaN (what marks "no representative")
     with np.errstate(invalid="ignore"):
         rep = mean_p / frac[..., None]
@@ -234,6 +259,8 @@ def _fast_blocks(
                 flat = np.abs(diff[..., 1]) < np.float32(p.flat_dy_m)
                 thr_h = p.eps_m + grazing[:hb - dr, :wb - dc]
                 ok |= flat & (diff[..., 0] ** 2 + diff[..., 2] ** 2 < thr_h * thr_h)
+            if in_layer is not None:  # no link between the layer and the rest
+                ok &= in_layer[:hb - dr, :wb - dc] == in_layer[dr:, dc:]
             img[dr::2, dc::2][:hb - dr, :wb - dc] |= ok
             if p.bridge:
                 # a link over one empty block (a Kinect dropout). It is kept as an edge
@@ -248,6 +275,8 @@ def _fast_blocks(
                     diff = rep[ii, jj] - rep[ii + 2 * dr, jj + 2 * dc]
                     thr = p.eps_m + 2 * spacing[ii, jj]
                     ok2 = np.einsum("ij,ij->i", diff, diff) < thr * thr
+                    if in_layer is not None:
+                        ok2 &= in_layer[ii, jj] == in_layer[ii + 2 * dr, jj + 2 * dc]
                     ii, jj = ii[ok2], jj[ok2]
                     if ii.size:
                         bridges.append((ii * wb + jj, (ii + 2 * dr) * wb + jj + 2 * dc))
@@ -300,7 +329,7 @@ def _fast_blocks(
         block_label = lut[block_label + 1]
         k = int(order.size)
         counts = counts[order]
-    return _Blocks(block_label, k, counts, far_px, b)
+    return _Blocks(block_label, k, counts, far_px, b, in_layer)
 
 
 def _edge_pixels(
@@ -372,11 +401,24 @@ def segment(
     if apart is not None:
         apart = np.asarray(apart, dtype=bool) & occ
         if apart.any():
+            if method == "fast" and params.apart_layer:
+                return _fast_layered(points_ground.astype(np.float32, copy=False), occ, apart, params,
+                                     camera_height_m)
             return _segment_apart(points_ground, occ, apart, method, params, camera_height_m)
     seg = _layer(points_ground.astype(np.float32, copy=False), occ, method, params, camera_height_m)
     if apart is not None:  # asked for, none there
         seg.apart_ids = ()
     return seg
+
+
+def _fast_layered(pts: np.ndarray, occ: np.ndarray, apart: np.ndarray, params: SegmentParams,
+                  camera_height_m: float | None) -> Segmentation:
+    """:func:`segment` with the ``apart`` pixels as a layer of one pass (SegmentParams.apart_layer):
+    a block at least half apart pixels is the layer's, whole, and links only to the layer's."""
+    blocks = _fast_blocks(pts, occ, params, camera_height_m, layer=apart)
+    ids = np.unique(blocks.label[blocks.layer & (blocks.label >= 0)]) if blocks.layer is not None else ()
+    return Segmentation(_paint(blocks, occ), "fast", blocks.k, blocks.counts,
+                        apart_ids=tuple(int(v) for v in ids))
 
 
 def _segment_apart(
