@@ -354,3 +354,25 @@ def test_train_command(tmp_path, capsys, monkeypatch):
     assert main(["train", "--out", str(tmp_path / "r2"), "--data", "modelnet"]) == 2  # PATH missing
     assert main(["train", "--out", str(tmp_path / "r3"), "--data", "modelnet", str(tmp_path / "nowhere")]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 2
+
+
+def test_folded_forward_is_the_folded_model():
+    """FoldedForward: the folded network's layers called directly give its very logits."""
+    from semsynth.learning.pointnet import FoldedForward, PointNet, fold_batchnorm
+
+    torch.manual_seed(0)
+    net = PointNet(n_classes=14, width=0.25, n_size=4)
+    for m in net.modules():  # batch norms with statistics of their own, so folding changes weights
+        if isinstance(m, torch.nn.BatchNorm1d):
+            m.running_mean.uniform_(-0.5, 0.5)
+            m.running_var.uniform_(0.5, 2.0)
+    folded = fold_batchnorm(net)
+    fast = FoldedForward(folded)
+    for b in (1, 3, 9, 18):
+        x = torch.randn(b, 384, 3) / 3
+        size = torch.rand(b, 4)
+        with torch.inference_mode():
+            assert torch.equal(fast(x, size), folded(x, size)[0])
+            assert torch.equal(fast(x), folded(x)[0])
+    with pytest.raises(ValueError):
+        FoldedForward(net.eval())  # batch norms not folded

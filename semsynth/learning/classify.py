@@ -52,7 +52,7 @@ from semsynth.classes import (
 )
 from semsynth.errors import InputError
 from semsynth.learning.fusion import FusionHead
-from semsynth.learning.pointnet import PointNet, fold_batchnorm, resample, size_features
+from semsynth.learning.pointnet import FoldedForward, PointNet, fold_batchnorm, resample, size_features
 from semsynth.learning.shapes.views import ground_to_zup
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
@@ -114,6 +114,7 @@ class Classifier:
             raise InputError(f"views must be >= 1, got {views}")
         self.views = int(views)
         self.model = fold_batchnorm(model)
+        self._infer = FoldedForward(self.model)  # the folded network's logits, at less set-up a call
         self.classes = tuple(classes)
         self.points = int(points)
         self.meta = meta or {}
@@ -302,7 +303,7 @@ class Classifier:
     def _forward(self, x: np.ndarray, size: torch.Tensor | None) -> np.ndarray:
         """Output probabilities (temperature applied) of normalised network inputs."""
         with torch.inference_mode():
-            logits = self.model(torch.from_numpy(x), size)[0]
+            logits = self._infer(torch.from_numpy(x), size)
             return torch.softmax(logits / self.temperature, dim=1).numpy()
 
     def _outputs_lazy(self, clouds: Sequence, frame: str, sure_at: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -36,6 +36,7 @@ import copy
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -281,6 +282,71 @@ def fold_batchnorm(model: PointNet) -> PointNet:
         if isinstance(m, Dense):
             m.fold()
     return folded
+
+
+class FoldedForward:
+    """``model(x, size)[0]`` of a folded model (:func:`fold_batchnorm`) in inference, with the
+    layers called as ``F.linear`` on their own weights rather than through their modules:
+    the same operations in the same order, so the same logits (tests/test_pointnet.py), at
+    less set-up a call. Measured here, one thread, thread time, median of 100: a batch of 18
+    clouds (9 segments x 2 views, as the real Kinect frame) 5.97 -> 5.39 ms, of 9 2.46 -> 2.07,
+    of 3 1.31 -> 0.93: about 0.4 ms less a call, whatever its size."""
+
+    def __init__(self, model: PointNet):
+        denses = [m for m in model.modules() if isinstance(m, Dense)]
+        if model.training or any(not isinstance(d.bn, nn.Identity) or not d.relu for d in denses):
+            raise ValueError("FoldedForward needs a folded model in eval mode (fold_batchnorm)")
+        self.model = model
+
+        def plan(seq: nn.Sequential) -> list[tuple[torch.Tensor, torch.Tensor]]:
+            return [(d.linear.weight, d.linear.bias) for d in seq if isinstance(d, Dense)]
+
+        def tnet(t: TNet | None):
+            if t is None:
+                return None
+            return plan(t.point), plan(t.head), (t.out.weight, t.out.bias), t.eye, t.k
+
+        self.t_in, self.t_feat = tnet(model.input_tnet), tnet(model.feature_tnet)
+        self.mlp1, self.mlp2 = plan(model.mlp1), plan(model.mlp2)
+        self.head = plan(model.head)
+        last = model.head[-1]
+        self.out = (last.weight, last.bias)
+
+    @staticmethod
+    def _dense(x: torch.Tensor, layers) -> torch.Tensor:
+        for w, b in layers:
+            x = F.linear(x, w, b).relu_()
+        return x
+
+    @classmethod
+    def _pool(cls, x: torch.Tensor, layers) -> torch.Tensor:
+        """:func:`max_pool` of a folded per-point MLP."""
+        x = cls._dense(x, layers[:-1])
+        w, b = layers[-1]
+        n_clouds, n = x.shape[0], x.shape[1]
+        out = x.new_empty(n_clouds, w.shape[0])
+        k = max(1, POOL_ROWS // max(n, 1))
+        for i in range(0, n_clouds, k):
+            torch.amax(F.linear(x[i : i + k], w, b), dim=1, out=out[i : i + k])
+        return out.relu_()
+
+    def _tnet(self, x: torch.Tensor, t) -> torch.Tensor:
+        point, head, (w, b), eye, k = t
+        g = self._dense(self._pool(x, point), head)
+        return (F.linear(g, w, b) + eye).reshape(-1, k, k)
+
+    def __call__(self, x: torch.Tensor, size: torch.Tensor | None = None) -> torch.Tensor:
+        m = self.model
+        x = torch.bmm(x, self._tnet(m._subset(x), self.t_in))
+        x = self._dense(x, self.mlp1)
+        if self.t_feat is not None:
+            x = torch.bmm(x, self._tnet(m._subset(x), self.t_feat))
+        x = self._pool(x, self.mlp2)
+        if m.n_size:
+            if size is None:
+                size = x.new_zeros(x.shape[0], m.n_size)
+            x = torch.cat([x, size], dim=1)
+        return F.linear(self._dense(x, self.head), *self.out)
 
 
 def n_parameters(model: nn.Module) -> int:
