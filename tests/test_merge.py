@@ -93,7 +93,7 @@ def test_the_gap_tests_are_the_plain_ones():
     give the pair-by-pair numbers bit for bit (they order the candidates a piece joins)."""
     import cv2
 
-    from semsynth.perception.merge import _box_gaps, _distance, _overlap, _Poly
+    from semsynth.perception.merge import _box_gaps, _distance, _overlap, _pair_distances, _Poly
 
     rng = np.random.default_rng(3)
     hulls = []
@@ -114,6 +114,13 @@ def test_the_gap_tests_are_the_plain_ones():
             assert got == want
             touching += 0.0 < got < 0.05
     assert touching > 0  # pairs in the range the merge reads exactly (a gap under TOUCH_M)
+    # every pair at once (merge_pieces): the same gaps bit for bit, degenerate hulls included
+    hulls += [hulls[0][:1], hulls[1][:2], np.zeros((0, 2), np.float32)]
+    polys = [_Poly.of(h) for h in hulls]
+    pairs = [(a, b) for a in range(len(hulls)) for b in range(len(hulls))]
+    got = _pair_distances(polys, np.array([a for a, _ in pairs]), np.array([b for _, b in pairs]),
+                          np.array([_overlap(hulls[a], hulls[b]) for a, b in pairs]))
+    assert [float(g) for g in got] == [_distance(polys[a], polys[b]) for a, b in pairs]
 
 
 def test_relabel_is_the_plain_lookup():

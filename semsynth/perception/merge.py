@@ -198,6 +198,44 @@ def _distance(a: _Poly, b: _Poly) -> float:
     return min(_point_to_edges(a, b), _point_to_edges(b, a))
 
 
+def _pair_distances(polys: list[_Poly], ia: np.ndarray, ib: np.ndarray, overlaps: np.ndarray) -> np.ndarray:
+    """:func:`_distance` of the pairs (polys[ia[p]], polys[ib[p]]) at once (``overlaps``:
+    each pair's :func:`_overlap`, made already): the float64 operations of
+    :func:`_point_to_edges` on the hulls' vertices and edges padded to one size (each hull
+    padded once), the padding left out of the minimum, so the same numbers bit for bit
+    (tests/test_merge.py), in a few dozen numpy calls instead of ~20 a pair (the real
+    Kinect frame's merge tests ~48 pairs)."""
+    out = np.full(len(ia), np.inf)
+    if len(ia) == 0:
+        return out
+    n = np.array([len(q.x) for q in polys])
+    k = max(1, int(n.max()))
+    planes = {f: np.zeros((len(polys), k)) for f in ("x", "y", "dx", "dy")}
+    planes["dd"] = np.ones((len(polys), k))
+    for r, q in enumerate(polys):
+        for f, arr in planes.items():
+            arr[r, : n[r]] = getattr(q, f)
+    valid = np.arange(k)[None, :] < n[:, None]
+
+    def to_edges(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+        rx = planes["x"][pa][:, :, None] - planes["x"][pb][:, None, :]
+        ry = planes["y"][pa][:, :, None] - planes["y"][pb][:, None, :]
+        dx, dy, dd = (planes[f][pb][:, None, :] for f in ("dx", "dy", "dd"))
+        t = np.minimum(np.maximum((rx * dx + ry * dy) / dd, 0.0), 1.0)
+        ex, ey = rx - t * dx, ry - t * dy
+        d2 = ex * ex + ey * ey
+        d2[~(valid[pa][:, :, None] & valid[pb][:, None, :])] = np.inf
+        return np.sqrt(d2.min(axis=(1, 2)))
+
+    ia, ib = np.asarray(ia), np.asarray(ib)
+    full = (n[ia] > 0) & (n[ib] > 0)
+    if full.any():
+        sa, sb = ia[full], ib[full]
+        out[full] = np.minimum(to_edges(sa, sb), to_edges(sb, sa))
+    out[(n[ia] >= 3) & (n[ib] >= 3) & (np.asarray(overlaps) > 0)] = 0.0
+    return out
+
+
 def _box_gaps(boxes: np.ndarray) -> np.ndarray:
     """Lower bounds of the gaps between footprints: the gaps of their bounding boxes (n, 4:
     x0, z0, x1, z1; float32), every pair at once, [i, j] for boxes i and j. The float32
@@ -320,31 +358,37 @@ def merge_pieces(
             flights[f.id] = f.height_m >= 2 * RISER_M[0] and find_treads(f.points).flight
         return flights[f.id]
 
+    # the pairs whose boxes come near enough, with their overlaps and gaps made at once
+    near = [(i, j) for j in range(len(live)) for i in range(j)
+            if len(hulls[live[i].id]) and len(hulls[live[j].id]) and box_gap[i, j] <= max(TOUCH_M, FLIGHT_GAP_M)]
+    inter = {ij: _overlap(hulls[live[ij[0]].id], hulls[live[ij[1]].id]) for ij in near}
+    gaps = _pair_distances([polys[s.id] for s in live], np.array([i for i, _ in near], dtype=np.intp),
+                           np.array([j for _, j in near], dtype=np.intp), np.array([inter[ij] for ij in near]))
+    gap_of = {ij: float(g) for ij, g in zip(near, gaps, strict=True)}
     for j, b in enumerate(live):
-        hb, best = hulls[b.id], None
+        best = None
         for i, a in enumerate(live[:j]):
-            ha = hulls[a.id]
-            if len(ha) == 0 or len(hb) == 0 or box_gap[i, j] > max(TOUCH_M, FLIGHT_GAP_M):
+            if (i, j) not in gap_of:
                 continue
             small, large = sorted((areas[a.id], areas[b.id]))
-            ov = _overlap(ha, hb) / small if small > 0 else 0.0
+            ov = inter[(i, j)] / small if small > 0 else 0.0
             # a tiny upright piece (taller than it is wide: a leg, a post, a tank) is a part;
             # a tiny flat one is a fragment of anything (a seat seen past a table's edge)
             tiny = areas[b.id] < SMALL_AREA_M2 and (b.height_m - b.min_y_m) >= np.sqrt(areas[b.id])
             like = small >= LIKE_SIZED * large
             join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b)))
-            dist = _distance(polys[a.id], polys[b.id]) if not join and tiny else None  # computed once per pair
+            dist = gap_of[(i, j)] if not join and tiny else None  # _distance, made for every pair at once
             gap = 0.0 if join else (dist if dist is not None else np.inf)
             if not join and gap <= TOUCH_M and not _part_of(a, b):
                 gap = np.inf  # beside it, not under its top nor on it: an object of its own
             if not join and gap > TOUCH_M and b.min_y_m >= LIFT_M and \
-                    (dist if dist is not None else _distance(polys[a.id], polys[b.id])) <= FLIGHT_GAP_M:
+                    gap_of[(i, j)] <= FLIGHT_GAP_M:
                 # the steps of one flight: a piece off the floor, beyond and above a flight's
                 # treads, that its footprint reaches, is the flight's upper part
                 join = _beyond(a, b) and _is_flight(a)
                 gap = 0.0 if join else np.inf
             if not join and gap > TOUCH_M and a.min_y_m >= LIFT_M and \
-                    (dist if dist is not None else _distance(polys[a.id], polys[b.id])) <= FLIGHT_GAP_M:
+                    gap_of[(i, j)] <= FLIGHT_GAP_M:
                 # or the flight is the smaller piece: its upper part, seen whole past the last
                 # riser the view shows, came out larger (rendered room 960056, RealSense: the
                 # flight's upper half labelled on its own, below the threshold)
