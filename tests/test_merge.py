@@ -134,3 +134,16 @@ def test_relabel_is_the_plain_lookup():
         got = relabel(labels, new_id)
         assert got.dtype == np.int32 and got.shape == labels.shape
         np.testing.assert_array_equal(got, np.where(labels >= 0, new_id[labels], -1))
+
+
+def test_in_keys_is_isin():
+    """Speed (#11 item 8): the range-filtered binary search of _part_of is np.isin."""
+    from semsynth.perception.merge import _in_keys
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        x = rng.integers(-100, 100, rng.integers(0, 3000)) * 1_000_003 + rng.integers(-40, 40)
+        keys = np.unique(rng.choice(x, rng.integers(0, 30))) if len(x) else np.zeros(0, np.int64)
+        if rng.random() < 0.3:  # keys no point has
+            keys = np.unique(np.concatenate([keys, rng.integers(-10**9, 10**9, 5)]))
+        np.testing.assert_array_equal(_in_keys(x, keys), np.isin(x, keys))

@@ -265,13 +265,53 @@ def _cells(f: SegmentFeatures) -> np.ndarray:
     return k[:, 0] * 1_000_003 + k[:, 1]
 
 
-def _part_of(a: SegmentFeatures, b: SegmentFeatures) -> bool:
+class _Memo:
+    """What :func:`_part_of` reads of each segment, made once per :func:`merge_pieces` call
+    (one large segment meets several tiny pieces: on the real Kinect frame 9 tests a frame,
+    4 of them on a segment met before): its top-view cell keys, their unique values and
+    each point's top-view distance from the camera. The same arrays as made per test."""
+
+    def __init__(self) -> None:
+        self._d: dict[tuple[str, int], np.ndarray] = {}
+
+    def get(self, what: str, f: SegmentFeatures) -> np.ndarray:
+        key = (what, f.id)
+        if key not in self._d:
+            if what == "cells":
+                v = _cells(f)
+            elif what == "unique":
+                v = np.unique(self.get("cells", f))
+            else:  # "range"
+                pts = np.asarray(f.points)
+                v = np.hypot(pts[:, 0], pts[:, 2])
+            self._d[key] = v
+        return self._d[key]
+
+
+def _in_keys(x: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """``np.isin(x, keys)`` for sorted unique ``keys``: only the values within the keys'
+    range are looked up (a piece's few cells against a large segment's points: most lie
+    outside; the same booleans)."""
+    if keys.size == 0:
+        return np.zeros(x.shape, dtype=bool)
+    m = (x >= keys[0]) & (x <= keys[-1])
+    idx = np.flatnonzero(m)
+    if idx.size:  # a binary search among the keys (np.isin's set-up cost more than its work)
+        xs = x[idx]
+        at = np.searchsorted(keys, xs)  # within the range: at < keys.size
+        m[idx] = keys[at] == xs
+    return m
+
+
+def _part_of(a: SegmentFeatures, b: SegmentFeatures, memo: _Memo | None = None) -> bool:
     """Evidence that the tiny piece ``b`` belongs to ``a``: it stands on ``a`` (its bottom at
     ``a``'s top), ``a`` runs on into it in the same top-view cells, or a level part of ``a``
-    lies over it (a top over a leg)."""
+    lies over it (a top over a leg). ``memo``: the segments' cells and ranges, kept between
+    the tests of one merge (segment ids must then name one segment each)."""
     if b.min_y_m >= a.height_m - STACK_SLACK_M:
         return True
-    over = np.isin(_cells(a), np.unique(_cells(b)))
+    memo = _Memo() if memo is None else memo
+    over = _in_keys(memo.get("cells", a), memo.get("unique", b))
     if not over.any():
         return False
     y = np.asarray(a.points)[over, 1]
@@ -280,10 +320,7 @@ def _part_of(a: SegmentFeatures, b: SegmentFeatures) -> bool:
         return True
     # the same face: the other's points over the piece lie as far from the camera as the
     # piece (a shelf unit's or wardrobe's front that the image cut in two; see SAME_FACE_M)
-    pa = np.asarray(a.points)[over]
-    pb = np.asarray(b.points)
-    if abs(float(median(np.hypot(pa[:, 0], pa[:, 2]))) - float(median(np.hypot(pb[:, 0], pb[:, 2])))) \
-            <= SAME_FACE_M:
+    if abs(float(median(memo.get("range", a)[over])) - float(median(memo.get("range", b)))) <= SAME_FACE_M:
         return True
     y = y[y > b.height_m - STACK_SLACK_M]
     if len(y) == 0:
@@ -351,6 +388,7 @@ def merge_pieces(
             box[i] = (*hulls[s.id].min(axis=0), *hulls[s.id].max(axis=0))
     box_gap = _box_gaps(box)
     flights: dict[int, bool] = {}
+    memo = _Memo()
 
     def _is_flight(f: SegmentFeatures) -> bool:
         if f.id not in flights:
@@ -376,10 +414,10 @@ def merge_pieces(
             # a tiny flat one is a fragment of anything (a seat seen past a table's edge)
             tiny = areas[b.id] < SMALL_AREA_M2 and (b.height_m - b.min_y_m) >= np.sqrt(areas[b.id])
             like = small >= LIKE_SIZED * large
-            join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b)))
+            join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b, memo)))
             dist = gap_of[(i, j)] if not join and tiny else None  # _distance, made for every pair at once
             gap = 0.0 if join else (dist if dist is not None else np.inf)
-            if not join and gap <= TOUCH_M and not _part_of(a, b):
+            if not join and gap <= TOUCH_M and not _part_of(a, b, memo):
                 gap = np.inf  # beside it, not under its top nor on it: an object of its own
             if not join and gap > TOUCH_M and b.min_y_m >= LIFT_M and \
                     gap_of[(i, j)] <= FLIGHT_GAP_M:
