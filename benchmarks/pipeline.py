@@ -2,7 +2,7 @@
 
 Run with one thread (the Makefile's ``make bench`` sets OMP_NUM_THREADS=1):
 
-    OMP_NUM_THREADS=1 python benchmarks/pipeline.py [--real PATH] [--frames 20] [--json out.json]
+    OMP_NUM_THREADS=1 python benchmarks/pipeline.py [--real PATH] [--frames 20] [--json out.json] [--cpu-time]
 
 Target (issue #2): the pipeline without classification <= 25 ms median per 640 x 480
 frame on one core. The DBSCAN segmentation (the paper's) is reported beside the fast one,
@@ -126,7 +126,17 @@ def main() -> int:
     ap.add_argument("--only-issue11", action="store_true", help="only the issue #11 measurements")
     ap.add_argument("--only-real", action="store_true",
                     help="only the real-frame measurement with the classifier (for A/B runs against another checkout)")
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="stage times in this thread's CPU time, not the wall clock (a machine shared with other work)")
     args = ap.parse_args()
+    if args.cpu_time:
+        # every stage clock of this process reads time.perf_counter (pipeline.StageClock):
+        # the thread's CPU time leaves out the time other processes hold the core. On this
+        # project's shared 2-core machine (load ~3.5), alternating main / branch runs of the
+        # same two checkouts: the total's lowest pair ratio x1.05 in CPU time (8 pairs)
+        # against x0.57 on the wall clock (10 pairs), the untouched stages x0.98-1.03 against
+        # x0.95-1.11 (issue #11 item 8's third pass)
+        time.perf_counter = time.thread_time
     # the scene warnings (no objects, a segment outside the pin area) are the frames' own, not
     # the benchmark's: each of the hundreds of runs would log them again
     logging.getLogger("semsynth").setLevel(logging.ERROR)
