@@ -121,9 +121,7 @@ def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0,
         sub_floor = np.ascontiguousarray(floor[::SUB_STEP, ::SUB_STEP]) & np.isfinite(sx)
         if sub_floor.any():
             xz_f = np.stack([sx[sub_floor], sz[sub_floor]], axis=1).astype(np.float64)
-    x = z = None  # contiguous x and z planes, made when a line is kept (strided: ~5 x slower a pass)
-    d = np.empty(occupied.shape, dtype=np.float32)  # one buffer for every line's distances
-    t = np.empty_like(d)
+    kept = []
     for n, c in _lines(high, rng, MIN_WALL_POINTS // (SUB_STEP * SUB_STEP)):
         # the camera (origin) is on the near side: make n point away from it
         if c < 0:
@@ -132,8 +130,17 @@ def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0,
             continue  # things behind it: a cupboard's front, not the room's wall
         if xz_f is not None and np.mean(xz_f @ n - c > WALL_BAND_M) > MAX_FLOOR_BEYOND:
             continue  # the floor runs on behind it: a front standing in the room
-        if x is None:
-            x, z = np.ascontiguousarray(points_g[..., 0]), np.ascontiguousarray(points_g[..., 2])
+        kept.append((n, c))
+    if not kept:
+        return mask
+    # x and z: for one line the strided channels are read once each; for more, contiguous
+    # copies (a strided pass ~5 x slower than a contiguous one; a copy is one strided pass)
+    x, z = points_g[..., 0], points_g[..., 2]
+    if len(kept) > 1:
+        x, z = np.ascontiguousarray(x), np.ascontiguousarray(z)
+    d = np.empty(occupied.shape, dtype=np.float32)  # one buffer for every line's distances
+    t = np.empty_like(d)
+    for n, c in kept:
         with np.errstate(invalid="ignore"):
             # |x n0 + z n1 - c| <= WALL_BAND_M, the same float32 operations in place
             np.multiply(x, np.float32(n[0]), out=d)
