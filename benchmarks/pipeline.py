@@ -132,10 +132,10 @@ def main() -> int:
     if args.cpu_time:
         # every stage clock of this process reads time.perf_counter (pipeline.StageClock):
         # the thread's CPU time leaves out the time other processes hold the core. On this
-        # project's shared 2-core machine (load ~3.5), alternating main / branch runs of the
-        # same two checkouts: the total's lowest pair ratio x1.05 in CPU time (8 pairs)
-        # against x0.57 on the wall clock (10 pairs), the untouched stages x0.98-1.03 against
-        # x0.95-1.11 (issue #11 item 8's third pass)
+        # project's shared 2-core machine (load 3.3-5.5), alternating main / branch runs of
+        # the same two checkouts: the total's pair ratios median x1.15, lowest x1.09 in CPU
+        # time (8 pairs) against median x1.05, x0.77-1.53 on the wall clock (10 pairs)
+        # (issue #11 item 8's third pass, README "Speed")
         time.perf_counter = time.thread_time
     # the scene warnings (no objects, a segment outside the pin area) are the frames' own, not
     # the benchmark's: each of the hundreds of runs would log them again
