@@ -93,7 +93,7 @@ def test_the_gap_tests_are_the_plain_ones():
     give the pair-by-pair numbers bit for bit (they order the candidates a piece joins)."""
     import cv2
 
-    from semsynth.perception.merge import _box_gaps, _distance, _overlap, _Poly
+    from semsynth.perception.merge import _box_gaps, _distance, _overlap, _pair_distances, _Poly
 
     rng = np.random.default_rng(3)
     hulls = []
@@ -114,6 +114,13 @@ def test_the_gap_tests_are_the_plain_ones():
             assert got == want
             touching += 0.0 < got < 0.05
     assert touching > 0  # pairs in the range the merge reads exactly (a gap under TOUCH_M)
+    # every pair at once (merge_pieces): the same gaps bit for bit, degenerate hulls included
+    hulls += [hulls[0][:1], hulls[1][:2], np.zeros((0, 2), np.float32)]
+    polys = [_Poly.of(h) for h in hulls]
+    pairs = [(a, b) for a in range(len(hulls)) for b in range(len(hulls))]
+    got = _pair_distances(polys, np.array([a for a, _ in pairs]), np.array([b for _, b in pairs]),
+                          np.array([_overlap(hulls[a], hulls[b]) for a, b in pairs]))
+    assert [float(g) for g in got] == [_distance(polys[a], polys[b]) for a, b in pairs]
 
 
 def test_relabel_is_the_plain_lookup():
@@ -127,3 +134,16 @@ def test_relabel_is_the_plain_lookup():
         got = relabel(labels, new_id)
         assert got.dtype == np.int32 and got.shape == labels.shape
         np.testing.assert_array_equal(got, np.where(labels >= 0, new_id[labels], -1))
+
+
+def test_in_keys_is_isin():
+    """Speed (#11 item 8): the range-filtered binary search of _part_of is np.isin."""
+    from semsynth.perception.merge import _in_keys
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        x = rng.integers(-100, 100, rng.integers(0, 3000)) * 1_000_003 + rng.integers(-40, 40)
+        keys = np.unique(rng.choice(x, rng.integers(0, 30))) if len(x) else np.zeros(0, np.int64)
+        if rng.random() < 0.3:  # keys no point has
+            keys = np.unique(np.concatenate([keys, rng.integers(-10**9, 10**9, 5)]))
+        np.testing.assert_array_equal(_in_keys(x, keys), np.isin(x, keys))

@@ -198,6 +198,44 @@ def _distance(a: _Poly, b: _Poly) -> float:
     return min(_point_to_edges(a, b), _point_to_edges(b, a))
 
 
+def _pair_distances(polys: list[_Poly], ia: np.ndarray, ib: np.ndarray, overlaps: np.ndarray) -> np.ndarray:
+    """:func:`_distance` of the pairs (polys[ia[p]], polys[ib[p]]) at once (``overlaps``:
+    each pair's :func:`_overlap`, made already): the float64 operations of
+    :func:`_point_to_edges` on the hulls' vertices and edges padded to one size (each hull
+    padded once), the padding left out of the minimum, so the same numbers bit for bit
+    (tests/test_merge.py), in a few dozen numpy calls instead of ~20 a pair (the real
+    Kinect frame's merge tests ~48 pairs)."""
+    out = np.full(len(ia), np.inf)
+    if len(ia) == 0:
+        return out
+    n = np.array([len(q.x) for q in polys])
+    k = max(1, int(n.max()))
+    planes = {f: np.zeros((len(polys), k)) for f in ("x", "y", "dx", "dy")}
+    planes["dd"] = np.ones((len(polys), k))
+    for r, q in enumerate(polys):
+        for f, arr in planes.items():
+            arr[r, : n[r]] = getattr(q, f)
+    valid = np.arange(k)[None, :] < n[:, None]
+
+    def to_edges(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+        rx = planes["x"][pa][:, :, None] - planes["x"][pb][:, None, :]
+        ry = planes["y"][pa][:, :, None] - planes["y"][pb][:, None, :]
+        dx, dy, dd = (planes[f][pb][:, None, :] for f in ("dx", "dy", "dd"))
+        t = np.minimum(np.maximum((rx * dx + ry * dy) / dd, 0.0), 1.0)
+        ex, ey = rx - t * dx, ry - t * dy
+        d2 = ex * ex + ey * ey
+        d2[~(valid[pa][:, :, None] & valid[pb][:, None, :])] = np.inf
+        return np.sqrt(d2.min(axis=(1, 2)))
+
+    ia, ib = np.asarray(ia), np.asarray(ib)
+    full = (n[ia] > 0) & (n[ib] > 0)
+    if full.any():
+        sa, sb = ia[full], ib[full]
+        out[full] = np.minimum(to_edges(sa, sb), to_edges(sb, sa))
+    out[(n[ia] >= 3) & (n[ib] >= 3) & (np.asarray(overlaps) > 0)] = 0.0
+    return out
+
+
 def _box_gaps(boxes: np.ndarray) -> np.ndarray:
     """Lower bounds of the gaps between footprints: the gaps of their bounding boxes (n, 4:
     x0, z0, x1, z1; float32), every pair at once, [i, j] for boxes i and j. The float32
@@ -227,13 +265,53 @@ def _cells(f: SegmentFeatures) -> np.ndarray:
     return k[:, 0] * 1_000_003 + k[:, 1]
 
 
-def _part_of(a: SegmentFeatures, b: SegmentFeatures) -> bool:
+class _Memo:
+    """What :func:`_part_of` reads of each segment, made once per :func:`merge_pieces` call
+    (one large segment meets several tiny pieces: on the real Kinect frame 9 tests a frame,
+    4 of them on a segment met before): its top-view cell keys, their unique values and
+    each point's top-view distance from the camera. The same arrays as made per test."""
+
+    def __init__(self) -> None:
+        self._d: dict[tuple[str, int], np.ndarray] = {}
+
+    def get(self, what: str, f: SegmentFeatures) -> np.ndarray:
+        key = (what, f.id)
+        if key not in self._d:
+            if what == "cells":
+                v = _cells(f)
+            elif what == "unique":
+                v = np.unique(self.get("cells", f))
+            else:  # "range"
+                pts = np.asarray(f.points)
+                v = np.hypot(pts[:, 0], pts[:, 2])
+            self._d[key] = v
+        return self._d[key]
+
+
+def _in_keys(x: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """``np.isin(x, keys)`` for sorted unique ``keys``: only the values within the keys'
+    range are looked up (a piece's few cells against a large segment's points: most lie
+    outside; the same booleans)."""
+    if keys.size == 0:
+        return np.zeros(x.shape, dtype=bool)
+    m = (x >= keys[0]) & (x <= keys[-1])
+    idx = np.flatnonzero(m)
+    if idx.size:  # a binary search among the keys (np.isin's set-up cost more than its work)
+        xs = x[idx]
+        at = np.searchsorted(keys, xs)  # within the range: at < keys.size
+        m[idx] = keys[at] == xs
+    return m
+
+
+def _part_of(a: SegmentFeatures, b: SegmentFeatures, memo: _Memo | None = None) -> bool:
     """Evidence that the tiny piece ``b`` belongs to ``a``: it stands on ``a`` (its bottom at
     ``a``'s top), ``a`` runs on into it in the same top-view cells, or a level part of ``a``
-    lies over it (a top over a leg)."""
+    lies over it (a top over a leg). ``memo``: the segments' cells and ranges, kept between
+    the tests of one merge (segment ids must then name one segment each)."""
     if b.min_y_m >= a.height_m - STACK_SLACK_M:
         return True
-    over = np.isin(_cells(a), np.unique(_cells(b)))
+    memo = _Memo() if memo is None else memo
+    over = _in_keys(memo.get("cells", a), memo.get("unique", b))
     if not over.any():
         return False
     y = np.asarray(a.points)[over, 1]
@@ -242,10 +320,7 @@ def _part_of(a: SegmentFeatures, b: SegmentFeatures) -> bool:
         return True
     # the same face: the other's points over the piece lie as far from the camera as the
     # piece (a shelf unit's or wardrobe's front that the image cut in two; see SAME_FACE_M)
-    pa = np.asarray(a.points)[over]
-    pb = np.asarray(b.points)
-    if abs(float(median(np.hypot(pa[:, 0], pa[:, 2]))) - float(median(np.hypot(pb[:, 0], pb[:, 2])))) \
-            <= SAME_FACE_M:
+    if abs(float(median(memo.get("range", a)[over])) - float(median(memo.get("range", b)))) <= SAME_FACE_M:
         return True
     y = y[y > b.height_m - STACK_SLACK_M]
     if len(y) == 0:
@@ -313,6 +388,7 @@ def merge_pieces(
             box[i] = (*hulls[s.id].min(axis=0), *hulls[s.id].max(axis=0))
     box_gap = _box_gaps(box)
     flights: dict[int, bool] = {}
+    memo = _Memo()
 
     def _is_flight(f: SegmentFeatures) -> bool:
         if f.id not in flights:
@@ -320,31 +396,37 @@ def merge_pieces(
             flights[f.id] = f.height_m >= 2 * RISER_M[0] and find_treads(f.points).flight
         return flights[f.id]
 
+    # the pairs whose boxes come near enough, with their overlaps and gaps made at once
+    near = [(i, j) for j in range(len(live)) for i in range(j)
+            if len(hulls[live[i].id]) and len(hulls[live[j].id]) and box_gap[i, j] <= max(TOUCH_M, FLIGHT_GAP_M)]
+    inter = {ij: _overlap(hulls[live[ij[0]].id], hulls[live[ij[1]].id]) for ij in near}
+    gaps = _pair_distances([polys[s.id] for s in live], np.array([i for i, _ in near], dtype=np.intp),
+                           np.array([j for _, j in near], dtype=np.intp), np.array([inter[ij] for ij in near]))
+    gap_of = {ij: float(g) for ij, g in zip(near, gaps, strict=True)}
     for j, b in enumerate(live):
-        hb, best = hulls[b.id], None
+        best = None
         for i, a in enumerate(live[:j]):
-            ha = hulls[a.id]
-            if len(ha) == 0 or len(hb) == 0 or box_gap[i, j] > max(TOUCH_M, FLIGHT_GAP_M):
+            if (i, j) not in gap_of:
                 continue
             small, large = sorted((areas[a.id], areas[b.id]))
-            ov = _overlap(ha, hb) / small if small > 0 else 0.0
+            ov = inter[(i, j)] / small if small > 0 else 0.0
             # a tiny upright piece (taller than it is wide: a leg, a post, a tank) is a part;
             # a tiny flat one is a fragment of anything (a seat seen past a table's edge)
             tiny = areas[b.id] < SMALL_AREA_M2 and (b.height_m - b.min_y_m) >= np.sqrt(areas[b.id])
             like = small >= LIKE_SIZED * large
-            join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b)))
-            dist = _distance(polys[a.id], polys[b.id]) if not join and tiny else None  # computed once per pair
+            join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b, memo)))
+            dist = gap_of[(i, j)] if not join and tiny else None  # _distance, made for every pair at once
             gap = 0.0 if join else (dist if dist is not None else np.inf)
-            if not join and gap <= TOUCH_M and not _part_of(a, b):
+            if not join and gap <= TOUCH_M and not _part_of(a, b, memo):
                 gap = np.inf  # beside it, not under its top nor on it: an object of its own
             if not join and gap > TOUCH_M and b.min_y_m >= LIFT_M and \
-                    (dist if dist is not None else _distance(polys[a.id], polys[b.id])) <= FLIGHT_GAP_M:
+                    gap_of[(i, j)] <= FLIGHT_GAP_M:
                 # the steps of one flight: a piece off the floor, beyond and above a flight's
                 # treads, that its footprint reaches, is the flight's upper part
                 join = _beyond(a, b) and _is_flight(a)
                 gap = 0.0 if join else np.inf
             if not join and gap > TOUCH_M and a.min_y_m >= LIFT_M and \
-                    (dist if dist is not None else _distance(polys[a.id], polys[b.id])) <= FLIGHT_GAP_M:
+                    gap_of[(i, j)] <= FLIGHT_GAP_M:
                 # or the flight is the smaller piece: its upper part, seen whole past the last
                 # riser the view shows, came out larger (rendered room 960056, RealSense: the
                 # flight's upper half labelled on its own, below the threshold)
