@@ -116,6 +116,26 @@ def test_synthesize_json_output(frames, tmp_path, capsys):
     assert record["scene"]["schema_version"] == 1 and (tmp_path / "o" / "good" / "pins.npy").exists()
 
 
+def test_synthesize_weights_and_threshold(frames, tmp_path, capsys):
+    """--weights loads another classifier file, --threshold sets what a label must reach;
+    scene.json records the threshold; a missing weights file or a threshold outside [0, 1]
+    is one line on stderr and exit code 2."""
+    from semsynth.learning.classify import DEFAULT_WEIGHTS
+
+    good, _ = frames
+    code, out, _ = _run(["synthesize", str(good), "--out", str(tmp_path / "o"), "--weights", str(DEFAULT_WEIGHTS),
+                         "--threshold", "0.95", "--json"], capsys)
+    assert code == 0
+    (record,) = json.loads(out)
+    assert record["scene"]["prob_threshold"] == 0.95
+    code, _, err = _run(["synthesize", str(good), "--out", str(tmp_path / "p"), "--weights",
+                         str(tmp_path / "nope.pt")], capsys)
+    assert code == 2 and "nope.pt" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "p" / "good").exists()
+    code, _, err = _run(["synthesize", str(good), "--out", str(tmp_path / "q"), "--threshold", "1.5"], capsys)
+    assert code == 2 and "threshold" in err and len(err.strip().splitlines()) == 1
+
+
 def test_library_warnings_reach_stderr_and_leave_json_stdout_clean(frames, tmp_path, capsys):
     # the flat wall of good.png has no floor: the pipeline logs why, the CLI shows it on stderr
     good, _ = frames

@@ -37,6 +37,12 @@ def add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fusion", action="store_true",
                    help="put the fusion head on the classifier (network + segment geometry, an 'other' answer; "
                    "docs/MODEL_CARD.md)")
+    p.add_argument("--weights", type=Path,
+                   help="classifier weights or a `semsynth train` checkpoint instead of the shipped ones "
+                   "(with --fusion, the head file beside them)")
+    p.add_argument("--threshold", type=float,
+                   help="probability a label must reach to be drawn (default: the weights' calibrated one, else "
+                   "the paper's 0.85; what each promises: docs/MODEL_CARD.md, 'Calibration')")
 
 
 def pipeline_kwargs(args: argparse.Namespace) -> dict:
@@ -56,6 +62,12 @@ def pipeline_kwargs(args: argparse.Namespace) -> dict:
             nan if args.pitch is None else args.pitch,
             nan if args.roll is None else args.roll,
         )
+    fusion = bool(getattr(args, "fusion", False))
+    classifier = None if args.no_classify else ("fusion" if fusion else "default")
+    if getattr(args, "weights", None) is not None and not args.no_classify:
+        from semsynth.learning.classify import load
+
+        classifier = load(args.weights, fusion=fusion or None)  # a bad file: InputError naming it
     return dict(
         camera=args.camera,
         device=args.device,
@@ -64,7 +76,8 @@ def pipeline_kwargs(args: argparse.Namespace) -> dict:
         segmentation=args.segmentation,
         mode=args.mode,
         pose=pose,
-        classifier=None if args.no_classify else ("fusion" if getattr(args, "fusion", False) else "default"),
+        classifier=classifier,
+        prob_threshold=getattr(args, "threshold", None),
         depth_scale=args.depth_scale,
     )
 
