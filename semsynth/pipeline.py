@@ -29,7 +29,7 @@ from semsynth.io.depthio import DEFAULT_DEPTH_SCALE, check_depth_scale, load_dep
 from semsynth.perception.camera import Camera, Pose, resolve_camera
 from semsynth.perception.features import FeatureThresholds, SegmentFeatures, compute_features
 from semsynth.perception.ground import DCGDParams, GroundResult, RansacParams, detect_ground
-from semsynth.perception.merge import merge_pieces
+from semsynth.perception.merge import absorb_into_flights, merge_pieces
 from semsynth.perception.segment import Segmentation, SegmentParams, segment
 from semsynth.perception.stairs import (
     LEVEL_BAND_M,
@@ -331,6 +331,8 @@ class Pipeline:
                     wall_ids = {int(merged.new_id[k]) for k in wall_ids if merged.new_id[k] >= 0}
             lap("features")
             labels = self._classify(segments, stairwells, wall_ids)
+            if self.merge:  # a flight's upper steps, left unlabelled, are the flight's
+                segmentation, segments, labels = self._join_flights(segmentation, segments, labels)
             lap("classify")
             if not segments:
                 warnings.append("no objects found above the ground")
@@ -426,6 +428,28 @@ class Pipeline:
             out.append(SegmentLabel(prediction=r, label=label, reason=reason,
                                     treads=len(treads.levels_m) if treads.flight else 0))
         return out
+
+    def _join_flights(
+        self, segmentation: Segmentation, segments: list[SegmentFeatures], labels: list[SegmentLabel],
+    ) -> tuple[Segmentation, list[SegmentFeatures], list[SegmentLabel]]:
+        """The pieces beyond and above a flight labelled stairs going up, left unlabelled
+        (under the threshold, or stairs without treads of their own), joined to it
+        (:func:`~semsynth.perception.merge.absorb_into_flights`): the flight is drawn whole,
+        as stairs, instead of its first steps and blobs of unlabelled height beyond them."""
+        up = {s.id for s, lab in zip(segments, labels, strict=True) if lab.label == SemanticClass.STAIRS_UP}
+        if not up:
+            return segmentation, segments, labels
+        loose = {s.id for s, lab in zip(segments, labels, strict=True)
+                 if lab.label is None and lab.reason in ("below_threshold", "stairs_without_treads")}
+        res = absorb_into_flights(segmentation, segments, up, loose, self.thresholds)
+        if res is None:
+            return segmentation, segments, labels
+        out: list[SegmentLabel | None] = [None] * len(res.segments)
+        for s, lab in zip(segments, labels, strict=True):
+            k = int(res.new_id[s.id])
+            if k >= 0 and (out[k] is None or s.id in up):  # a joined flight keeps the flight's label
+                out[k] = lab
+        return res.segmentation, res.segments, out
 
     def _verdict(
         self, r: Prediction | None, treads: Treads, stairwell: bool, wall: bool = False,

@@ -147,3 +147,67 @@ def test_in_keys_is_isin():
         if rng.random() < 0.3:  # keys no point has
             keys = np.unique(np.concatenate([keys, rng.integers(-10**9, 10**9, 5)]))
         np.testing.assert_array_equal(_in_keys(x, keys), np.isin(x, keys))
+
+
+def _piece(i: int, z0: float, z1: float, y0: float, y1: float, n: int = 100, x: float = 0.0):
+    """A box-shaped piece's features: footprint x in +-0.4 m about ``x``, z0-z1 ahead, y0-y1 up."""
+    from semsynth.perception.features import SegmentFeatures
+
+    foot = np.array([[x - 0.4, z0], [x + 0.4, z0], [x + 0.4, z1], [x - 0.4, z1]])
+    pts = np.column_stack([np.full(n, x), np.linspace(y0, y1, n), np.linspace(z0, z1, n)])
+    return SegmentFeatures(i, n, y1, y0, 0.8 * (z1 - z0), foot, np.array([x, (y0 + y1) / 2, (z0 + z1) / 2]),
+                           1, 1, pts)
+
+
+def test_a_flights_upper_steps_join_it_one_step_at_a_time():
+    """absorb_into_flights: a chain of steps, each beyond the last and starting above its
+    foot within FLIGHT_GAP_M, joins the flight; a piece not offered (labelled), one nearer
+    than the flight, and one beside it at floor level stay; ids renumbered by size."""
+    from semsynth.perception.merge import FLIGHT_GAP_M, absorb_into_flights
+    from semsynth.perception.segment import Segmentation
+
+    flight = _piece(0, 2.0, 2.6, 0.0, 0.7, n=400)
+    step2 = _piece(1, 2.6 + FLIGHT_GAP_M / 2, 3.0, 0.75, 1.1, n=150)  # beyond the flight
+    step3 = _piece(2, 3.0 + FLIGHT_GAP_M / 2, 3.4, 1.15, 1.4, n=120)  # beyond step2, not near the flight
+    chair = _piece(3, 3.0 + FLIGHT_GAP_M / 2, 3.4, 1.15, 1.5, n=300, x=0.9)  # beyond too, but labelled
+    near = _piece(4, 1.2, 1.8, 0.2, 0.5, n=90)  # nearer than the flight
+    box = _piece(5, 2.0, 2.4, 0.0, 0.3, n=80, x=-0.9)  # beside it, on the floor
+    segs = [flight, step2, step3, chair, near, box]
+    labels = np.repeat(np.arange(6, dtype=np.int32), 10).reshape(6, 10)
+    seg = Segmentation(labels, "fast", 6, np.array([s.n_points for s in segs]))
+    res = absorb_into_flights(seg, segs, flights={0}, candidates={1, 2, 4, 5})
+    assert res is not None and res.merged == 2
+    assert res.new_id[0] == res.new_id[1] == res.new_id[2] == 0  # the flight, largest, whole
+    assert len({int(res.new_id[i]) for i in (0, 3, 4, 5)}) == 4
+    whole = res.segments[0]
+    assert whole.n_points == 670 and whole.min_y_m == 0.0 and whole.height_m > 1.1  # step2's top
+    assert res.segmentation.n_segments == 4 and (res.segmentation.labels[:3] == 0).all()
+    assert [s.id for s in res.segments] == [0, 1, 2, 3] and res.segments[1].n_points == 300
+    assert absorb_into_flights(seg, segs, flights=set(), candidates={1, 2}) is None
+    assert absorb_into_flights(seg, segs, flights={0}, candidates={4, 5}) is None
+
+
+def test_a_realsense_flight_in_pieces_is_drawn_whole():
+    """Rendered room 970020 (RealSense, 2-4 m): the network is sure of the flight's first
+    steps, the noise blurs the treads above them, and the segmentation leaves the upper
+    steps as five unlabelled pieces; after classification they join the flight."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "real_frames", Path(__file__).resolve().parents[1] / "benchmarks" / "real_frames.py")
+    real_frames = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(spec.name, real_frames)  # its dataclasses look their module up there
+    spec.loader.exec_module(sys.modules[spec.name])
+    real_frames = sys.modules[spec.name]
+    _, _, cam, frame, _ = real_frames.rendered_room(20, 970_000)
+    k = next(i for i, o in enumerate(frame.objects) if o.kind == "stairs_up")
+    for merge, pieces in ((False, None), (True, 1)):
+        res = Pipeline(camera=cam, merge=merge).run(frame.depth)
+        on = [s for s in res.scene["segments"]
+              if (frame.instance[res.segmentation.labels == s["id"]] == k).mean() > 0.5]
+        if pieces is None:
+            assert len(on) >= 3
+        else:
+            assert len(on) == pieces and on[0]["label"] == "stairs_up"

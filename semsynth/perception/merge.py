@@ -474,3 +474,71 @@ def merge_pieces(
         merged=merged,
         dropped=len(drop),
     )
+
+
+def absorb_into_flights(
+    segmentation: Segmentation,
+    segments: list[SegmentFeatures],
+    flights: Iterable[int],
+    candidates: Iterable[int],
+    thresholds: FeatureThresholds | None = None,
+) -> MergeResult | None:
+    """Join to each stair flight the pieces of its upper part; None when nothing changes.
+
+    :func:`merge_pieces` joins a flight's upper steps only to a piece whose own treads make
+    a flight; before classification nothing more is known. A noisy sensor blurs all but the
+    first tread (RealSense at 2-3 m: rendered rooms 970000-970059 held 10 flights up in 21
+    pieces), and the pipeline still calls the lowest piece stairs (the network sure, a first
+    step seen), leaving the steps beyond it as pieces of their own, unlabelled. Here, after
+    classification: ``flights`` are the ids labelled stairs going up, ``candidates`` the ids
+    that may join one (the pipeline passes those left unlabelled: a piece labelled as
+    furniture at the threshold is an object of its own). A candidate joins when it lies
+    beyond a member of the flight and starts above that member's foot (:func:`_beyond`)
+    with a top-view gap of at most FLIGHT_GAP_M, as in the merge; the flight grows one step
+    at a time, so a chain of steps joins. Ids are renumbered by size as :class:`Segmentation`
+    promises; ``new_id`` maps every old id."""
+    by_id = {s.id: s for s in segments}
+    flights = [i for i in flights if i in by_id]
+    free = {i for i in candidates if i in by_id} - set(flights)
+    if not flights or not free:
+        return None
+    polys = {i: _Poly.of(_hull(by_id[i])) for i in (*flights, *free)}
+    members = {f: [f] for f in flights}
+    grew = True
+    while grew and free:
+        grew = False
+        for c in sorted(free, key=lambda i: -by_id[i].n_points):
+            hit = next((f for f, ms in members.items() for m in ms
+                        if _beyond(by_id[m], by_id[c]) and _distance(polys[m], polys[c]) <= FLIGHT_GAP_M), None)
+            if hit is not None:
+                members[hit].append(c)
+                free.discard(c)
+                grew = True
+    if all(len(ms) == 1 for ms in members.values()):
+        return None
+    group = {s.id: s.id for s in segments}
+    for f, ms in members.items():
+        for m in ms:
+            group[m] = f
+    n = segmentation.n_segments
+    counts: dict[int, int] = {}
+    for s in segments:
+        counts[group[s.id]] = counts.get(group[s.id], 0) + s.n_points
+    roots = sorted(counts, key=lambda r: -counts[r])
+    rank = {r: k for k, r in enumerate(roots)}
+    new_id = np.full(n, -1, dtype=np.int64)
+    for s in segments:
+        new_id[s.id] = rank[group[s.id]]
+    labels = relabel(np.asarray(segmentation.labels), new_id)
+    sizes = None
+    if segmentation.sizes is not None and len(segmentation.sizes) == n:
+        old = np.asarray(segmentation.sizes)
+        sizes = np.array([sum(int(old[s.id]) for s in segments if group[s.id] == r) for r in roots], dtype=np.int64)
+    t = thresholds or FeatureThresholds()
+    parts: dict[int, list[SegmentFeatures]] = {}
+    for s in segments:
+        parts.setdefault(int(new_id[s.id]), []).append(s)
+    feats = [join_features(sorted(parts[k], key=lambda f: -f.n_points), k, t) for k in sorted(parts)]
+    joined = sum(len(ms) - 1 for ms in members.values())
+    return MergeResult(segmentation=Segmentation(labels, segmentation.method, len(roots), sizes),
+                       segments=feats, new_id=new_id, merged=joined, dropped=0)
