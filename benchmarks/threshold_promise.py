@@ -17,9 +17,11 @@ labels that are wrong; then the lowest threshold that keeps that share at most
 ``--max-wrong`` ("of the labels drawn on these rooms, at most 5 % are wrong").
 
 The replay is exact for labels that came straight from the network's best class. A label
-that the stairs fallback gave (the best other class given "not stairs", whose probability is
-not the one stored) is kept at every threshold; on 120 validation rooms that is at most a
-few objects. Choose a threshold on validation seeds (940000 on: neither the evaluation's
+that the stairs fallback gave (a sure "stairs" without a first step takes the best other
+class if that reaches the threshold given "not stairs") goes where the stairs answer was not
+sure, and stays where it was: the conditional probability it also needs is not stored, so
+the replay may keep a few such labels that a run at that threshold drops (on the 8 real
+frames, one at 0.85-0.95). Choose a threshold on validation seeds (940000 on: neither the evaluation's
 910000 / 920000 nor the untouched sets), then measure it once on the others with
 ``real_frames.py --threshold``.
 """
@@ -39,8 +41,10 @@ def replay(objects: list[dict], threshold: float) -> list[str | None]:
     out = []
     for o in objects:
         lab = o["label"] if o["found"] else None
-        if lab is not None and not str(lab).startswith("stairs") and lab == o["raw_label"] \
-                and o["prob"] is not None and o["prob"] < threshold:
+        # the network's own class, or the stairs fallback's (raw "stairs" without treads: only
+        # where that answer was sure); a stairs label hangs on treads, not on the threshold
+        if lab is not None and not str(lab).startswith("stairs") and o["prob"] is not None \
+                and o["prob"] < threshold and (lab == o["raw_label"] or o["raw_label"] == "stairs"):
             lab = None
         out.append(lab)
     return out
