@@ -191,3 +191,60 @@ def test_a_narrow_pit_with_two_levels_is_no_stairwell():
     wide = find_treads(_seen(prim.stairs_down(6, 0.17, 0.28, 1.0, 0.0, 1.3), pose=Pose(1.2, 30.0, 0.0), below=True),
                        below_floor=True)
     assert wide.flight
+
+
+def _tread_levels_every_bin(y: np.ndarray) -> list[float]:
+    """stairs.tread_levels as it was (847d0e9): the ring's median and the largest window
+    near it made at every bin, then the hits picked."""
+    from semsynth.perception import stairs as st
+
+    y = np.asarray(y, dtype=np.float64)
+    y = y[np.isfinite(y)]
+    if len(y) < 2 * st.MIN_TREAD_POINTS:
+        return []
+    lo = float(y.min()) - st.RING_BINS[1] * st.BIN_M
+    nb = int(np.ceil((float(y.max()) - lo) / st.BIN_M)) + st.RING_BINS[1] + 1
+    need = max(st.MIN_TREAD_POINTS, st.MIN_TREAD_SHARE * len(y))
+    r1, hw = st.RING_BINS[1], st.HALF_WINDOW_BINS
+    padded = np.zeros(nb + 2 * r1)
+    padded[r1 : r1 + nb] = np.bincount(((y - lo) / st.BIN_M).astype(np.int64), minlength=nb)
+    csum = np.concatenate([[0.0], np.cumsum(padded)])
+    window = csum[r1 + hw + 1 : r1 + hw + 1 + nb] - csum[r1 - hw : r1 - hw + nb]
+    if not (window >= need).any():
+        return []
+    ring = np.sort(padded[np.arange(nb)[:, None] + st._RING], axis=1)
+    m = st._RING.size
+    background = (ring[:, (m - 1) // 2] + ring[:, m // 2]) / 2 * (2 * hw + 1)
+    wp = np.concatenate([np.zeros(4), window, np.zeros(4)])
+    peak_max = wp[np.arange(nb)[:, None] + np.arange(9)].max(axis=1)
+    hits = np.flatnonzero((window >= need) & (window >= st.PEAK_GAIN * np.maximum(background, 1.0))
+                          & (window >= peak_max))
+    levels = sorted(float(y[np.abs(y - (lo + (i + 0.5) * st.BIN_M)) <= st.LEVEL_BAND_M].mean()) for i in hits)
+    merged: list[float] = []
+    for v in levels:
+        if not (merged and v - merged[-1] < st.RISER_M[0] / 2):
+            merged.append(v)
+    return merged
+
+
+def test_tread_levels_at_candidate_bins_are_those_of_every_bin():
+    """The speed form (ring and peak made only where a window holds a tread's points) finds
+    the same levels, float for float, on clouds with and without heaps, NaNs and float32."""
+    from semsynth.perception.stairs import tread_levels
+
+    rng = np.random.default_rng(8)
+    found = 0
+    for trial in range(400):
+        n = int(rng.integers(20, 9000))
+        parts = [rng.uniform(-0.5, rng.uniform(0.2, 2.5), n)]
+        for _ in range(int(rng.integers(0, 5))):
+            parts.append(rng.normal(rng.uniform(-0.3, 1.5), rng.uniform(0.002, 0.03), int(rng.integers(10, n + 11))))
+        y = np.concatenate(parts)
+        if trial % 5 == 0:
+            y[rng.integers(0, len(y), 3)] = np.nan
+        if trial % 2:
+            y = y.astype(np.float32)
+        want = _tread_levels_every_bin(y)
+        assert tread_levels(y) == want
+        found += len(want) >= 2
+    assert found > 50  # the heaps made treads, not only empty answers

@@ -59,6 +59,7 @@ import numpy as np
 
 from semsynth.errors import InputError
 from semsynth.perception.camera import Camera, Pose
+from semsynth.perception.quantile import median
 
 # Kinect v1 axial noise: sigma_z = 1.425e-3 * z^2 (m), Khoshelham & Elberink 2012.
 KINECT_SIGMA_COEFF = 1.425e-3
@@ -604,7 +605,9 @@ def _refine(sub_pts: np.ndarray, sub_valid: np.ndarray, plane: np.ndarray, pose:
     if not r_problems:
         plane, pose = refined, r_pose
     res = fit_pts.astype(np.float64) @ plane[:3] + plane[3]
-    floor_sigma = 1.4826 * float(np.median(np.abs(res - np.median(res))))
+    # the median absolute deviation; perception.quantile's median is np.median's, without its
+    # set-up (~0.1 ms of the two calls here); res is finite (NaN and inf fail the band above)
+    floor_sigma = 1.4826 * float(median(np.abs(res - median(res))))
     return plane, pose, floor_sigma, support
 
 

@@ -120,6 +120,8 @@ class Treads:
 
 # offsets of a bin's ring in the counts padded by RING_BINS[1] zeros either side
 _RING = np.r_[0 : RING_BINS[1] - RING_BINS[0] + 1, RING_BINS[1] + RING_BINS[0] : 2 * RING_BINS[1] + 1]
+# offsets of a bin's +- 4 neighbours in the windows padded by 4 zeros either side
+_PEAK = np.arange(9)
 
 
 def tread_levels(y: np.ndarray) -> list[float]:
@@ -133,31 +135,45 @@ def tread_levels(y: np.ndarray) -> list[float]:
     y = np.asarray(y, dtype=np.float64)
     if not np.isfinite(y.sum()):  # NaN and inf propagate through the sum: one pass when clean
         y = y[np.isfinite(y)]
+    return _finite_levels(y)
+
+
+def _finite_levels(y: np.ndarray) -> list[float]:
+    """:func:`tread_levels` of float64 heights known finite (find_treads has looked).
+
+    The ring's median and the largest window near a bin are made only at the bins whose
+    window holds a tread's points (``window >= need``, which a hit needs anyway): the same
+    numbers bin for bin (integer counts), on a few dozen bins rather than every one
+    (tests/test_stairs.py compares it with the form that made them for every bin)."""
     if len(y) < 2 * MIN_TREAD_POINTS:
         return []
     lo = float(y.min()) - RING_BINS[1] * BIN_M
     nb = int(np.ceil((float(y.max()) - lo) / BIN_M)) + RING_BINS[1] + 1
     need = max(MIN_TREAD_POINTS, MIN_TREAD_SHARE * len(y))
-    r0, r1 = RING_BINS
-    w = 2 * HALF_WINDOW_BINS + 1
+    r1, h = RING_BINS[1], HALF_WINDOW_BINS
+    w = 2 * h + 1
     # the counts with r1 zero bins either side (the ring's padding; bins below lo are empty)
     padded = np.zeros(nb + 2 * r1)
     padded[r1 : r1 + nb] = np.bincount(((y - lo) / BIN_M).astype(np.int64), minlength=nb)
-    csum = np.concatenate([[0.0], np.cumsum(padded)])
+    csum = np.zeros(nb + 2 * r1 + 1)
+    np.cumsum(padded, out=csum[1:])
     # each bin's window (+- HALF_WINDOW_BINS): a difference of the running sum (integers: exact)
-    window = csum[r1 + HALF_WINDOW_BINS + 1 : r1 + HALF_WINDOW_BINS + 1 + nb] - csum[r1 - HALF_WINDOW_BINS : r1 - HALF_WINDOW_BINS + nb]
-    if not (window >= need).any():  # no bin holds a tread's points: the common case, done cheaply
+    window = csum[r1 + h + 1 : r1 + h + 1 + nb] - csum[r1 - h : r1 - h + nb]
+    cand = np.flatnonzero(window >= need)
+    if cand.size == 0:  # no bin holds a tread's points: the common case, done cheaply
         return []
-    # the ring's median for every bin at once, gathered from the zero-padded counts (bin i
-    # sits at padded[r1 + i]; its ring at padded[i + _RING]); the median is the mean of the
-    # two middle values (one for an odd count), as np.median takes it (integers: exact)
-    ring = np.sort(padded[np.arange(nb)[:, None] + _RING], axis=1)
+    # the ring's median at those bins, gathered from the zero-padded counts (bin i sits at
+    # padded[r1 + i]; its ring at padded[i + _RING]); the median is the mean of the two
+    # middle values (one for an odd count), as np.median takes it (integers: exact)
+    ring = np.sort(padded[cand[:, None] + _RING], axis=1)
     m = _RING.size
     background = (ring[:, (m - 1) // 2] + ring[:, m // 2]) / 2 * w
     # the largest window within 4 bins either side (zeros beyond the ends)
-    wp = np.concatenate([np.zeros(4), window, np.zeros(4)])
-    peak_max = wp[np.arange(nb)[:, None] + np.arange(9)].max(axis=1)
-    hits = np.flatnonzero((window >= need) & (window >= PEAK_GAIN * np.maximum(background, 1.0)) & (window >= peak_max))
+    wp = np.zeros(nb + 8)
+    wp[4 : 4 + nb] = window
+    peak_max = wp[cand[:, None] + _PEAK].max(axis=1)
+    wc = window[cand]
+    hits = cand[(wc >= PEAK_GAIN * np.maximum(background, 1.0)) & (wc >= peak_max)]
     levels = []
     for i in hits:
         centre = lo + (i + 0.5) * BIN_M
@@ -284,10 +300,12 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     pts = np.asarray(points).reshape(-1, 3)
     # a strided subset keeps the spatial spread; 8000 points hold a tread of 1.5 % with 120
     pts = pts[:: -(-len(pts) // MAX_POINTS)] if len(pts) > MAX_POINTS else pts
-    if not np.isfinite(pts).all():  # one pass over the whole array when clean (segments are)
+    # NaN and inf propagate through the sum: one pass when clean (segments are); a sum that
+    # overflows on finite values only takes the filter, which then keeps every row
+    if not np.isfinite(pts.sum()):
         pts = pts[np.isfinite(pts).all(axis=1)]
     y = pts[:, 1].astype(np.float64)  # the heights decide; x and z are read only for a flight
-    levels = [v for v in tread_levels(y) if (v < -RISER_M[0] / 2 if below_floor else v > RISER_M[0] / 2)]
+    levels = [v for v in _finite_levels(y) if (v < -RISER_M[0] / 2 if below_floor else v > RISER_M[0] / 2)]
     first = any(RISER_M[0] <= abs(v) <= RISER_M[1] for v in levels)
     if len(levels) < 2:
         return Treads(tuple(levels), why=f"{len(levels)} tread(s): a flight needs two or more", first_step=first)
