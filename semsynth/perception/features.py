@@ -184,6 +184,9 @@ def compute_features(
     if pts.shape[0] == 0:
         return []
     x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
+    # the footprints read x and z contiguous: one copy of each column, not a pass over
+    # strided memory per segment (~0.03 ms less a large segment's hull; the same values)
+    xc, zc = np.ascontiguousarray(x), np.ascontiguousarray(z)
     present = np.flatnonzero(counts)
     starts = (np.cumsum(counts) - counts)[present]
     cent = np.stack([np.add.reduceat(c, starts, dtype=np.float64) for c in (x, y, z)], axis=1)
@@ -195,7 +198,7 @@ def compute_features(
         a, b = int(starts[j]), int(starts[j]) + n
         step = -(-n // t.max_points)  # a strided subset keeps the spatial spread
         height = _percentile(y[a:b:step], t.height_percentile)
-        hull, area = footprint(x[a:b], z[a:b])
+        hull, area = footprint(xc[a:b], zc[a:b])
         out.append(SegmentFeatures(
             id=int(k), n_points=int(n_true[k]), height_m=height, min_y_m=float(min_y[j]), area_m2=area,
             footprint_m=hull, centroid_m=cent[j],

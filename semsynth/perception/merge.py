@@ -261,8 +261,12 @@ def _stacked(a: SegmentFeatures, b: SegmentFeatures) -> bool:
 
 def _cells(f: SegmentFeatures) -> np.ndarray:
     """Top-view cell keys (int64) of a segment's points."""
-    k = np.floor(np.asarray(f.points)[:, [0, 2]] / TOP_CELL_M).astype(np.int64)
-    return k[:, 0] * 1_000_003 + k[:, 1]
+    pts = np.asarray(f.points)
+    # column by column: the same float divisions and floors as on the (N, 2) copy of x and z
+    kx, kz = (np.floor(pts[:, c] / TOP_CELL_M).astype(np.int64) for c in (0, 2))
+    kx *= 1_000_003
+    kx += kz
+    return kx
 
 
 class _Memo:
@@ -400,13 +404,19 @@ def merge_pieces(
     near = [(i, j) for j in range(len(live)) for i in range(j)
             if len(hulls[live[i].id]) and len(hulls[live[j].id]) and box_gap[i, j] <= max(TOUCH_M, FLIGHT_GAP_M)]
     inter = {ij: _overlap(hulls[live[ij[0]].id], hulls[live[ij[1]].id]) for ij in near}
-    gaps = _pair_distances([polys[s.id] for s in live], np.array([i for i, _ in near], dtype=np.intp),
-                           np.array([j for _, j in near], dtype=np.intp), np.array([inter[ij] for ij in near]))
-    gap_of = {ij: float(g) for ij, g in zip(near, gaps, strict=True)}
+    # the loop reads a pair's gap only where the later piece is tiny (below) or either piece
+    # is off the floor (the flight tests): the gaps of those pairs alone (31 of the real
+    # Kinect frame's 48), each pair's numbers its own (_pair_distances), so the same
+    tiny_of = [areas[s.id] < SMALL_AREA_M2 and (s.height_m - s.min_y_m) >= np.sqrt(areas[s.id]) for s in live]
+    lifted = [s.min_y_m >= LIFT_M for s in live]
+    read = [(i, j) for i, j in near if tiny_of[j] or lifted[i] or lifted[j]]
+    gaps = _pair_distances([polys[s.id] for s in live], np.array([i for i, _ in read], dtype=np.intp),
+                           np.array([j for _, j in read], dtype=np.intp), np.array([inter[ij] for ij in read]))
+    gap_of = {ij: float(g) for ij, g in zip(read, gaps, strict=True)}
     for j, b in enumerate(live):
         best = None
         for i, a in enumerate(live[:j]):
-            if (i, j) not in gap_of:
+            if (i, j) not in inter:
                 continue
             small, large = sorted((areas[a.id], areas[b.id]))
             ov = inter[(i, j)] / small if small > 0 else 0.0
