@@ -156,16 +156,17 @@ def _finite_levels(y: np.ndarray) -> list[float]:
     padded = np.zeros(nb + 2 * r1)
     padded[r1 : r1 + nb] = np.bincount(((y - lo) / BIN_M).astype(np.int64), minlength=nb)
     csum = np.zeros(nb + 2 * r1 + 1)
-    np.cumsum(padded, out=csum[1:])
+    padded.cumsum(out=csum[1:])  # the method: numpy's function wrapper cost more than the sum
     # each bin's window (+- HALF_WINDOW_BINS): a difference of the running sum (integers: exact)
     window = csum[r1 + h + 1 : r1 + h + 1 + nb] - csum[r1 - h : r1 - h + nb]
-    cand = np.flatnonzero(window >= need)
+    cand = (window >= need).nonzero()[0]
     if cand.size == 0:  # no bin holds a tread's points: the common case, done cheaply
         return []
     # the ring's median at those bins, gathered from the zero-padded counts (bin i sits at
     # padded[r1 + i]; its ring at padded[i + _RING]); the median is the mean of the two
     # middle values (one for an odd count), as np.median takes it (integers: exact)
-    ring = np.sort(padded[cand[:, None] + _RING], axis=1)
+    ring = padded[cand[:, None] + _RING]  # a copy: sorted in place
+    ring.sort(axis=1)
     m = _RING.size
     background = (ring[:, (m - 1) // 2] + ring[:, m // 2]) / 2 * w
     # the largest window within 4 bins either side (zeros beyond the ends)
@@ -298,11 +299,13 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     level points only (:func:`level_mask`) there: a pit's walls would bury the treads.
     """
     pts = np.asarray(points).reshape(-1, 3)
+    # finite throughout (segments are): looked at over the whole cloud, contiguous as it
+    # comes, before the striding (a pass over the strided subset took ~10 x as long here:
+    # 57 against 6 us); where it is not, the subset is filtered as before
+    clean = bool(np.isfinite(pts).all())
     # a strided subset keeps the spatial spread; 8000 points hold a tread of 1.5 % with 120
     pts = pts[:: -(-len(pts) // MAX_POINTS)] if len(pts) > MAX_POINTS else pts
-    # NaN and inf propagate through the sum: one pass when clean (segments are); a sum that
-    # overflows on finite values only takes the filter, which then keeps every row
-    if not np.isfinite(pts.sum()):
+    if not clean:
         pts = pts[np.isfinite(pts).all(axis=1)]
     y = pts[:, 1].astype(np.float64)  # the heights decide; x and z are read only for a flight
     levels = [v for v in _finite_levels(y) if (v < -RISER_M[0] / 2 if below_floor else v > RISER_M[0] / 2)]
