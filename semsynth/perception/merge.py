@@ -382,7 +382,6 @@ def merge_pieces(
     live = [s for s in segments if s.id not in keep and s.id not in drop]
     hulls = {s.id: _hull(s) for s in live}
     areas = {s.id: _area(hulls[s.id]) for s in live}
-    polys = {s.id: _Poly.of(hulls[s.id]) for s in live}
     merged = 0
     # each piece, smallest last, joins the larger piece it overlaps most (then the nearest)
     live.sort(key=lambda s: -s.n_points)
@@ -401,8 +400,12 @@ def merge_pieces(
         return flights[f.id]
 
     # the pairs whose boxes come near enough, with their overlaps and gaps made at once
-    near = [(i, j) for j in range(len(live)) for i in range(j)
-            if len(hulls[live[i].id]) and len(hulls[live[j].id]) and box_gap[i, j] <= max(TOUCH_M, FLIGHT_GAP_M)]
+    # (as a Python loop over every pair, in the same order: each later piece j, each
+    # earlier i; ~0.1 ms of scalar reads on the real Kinect frame's 91 pairs)
+    has_hull = np.array([len(hulls[s.id]) > 0 for s in live], dtype=bool)
+    close = (box_gap <= max(TOUCH_M, FLIGHT_GAP_M)) & has_hull[:, None] & has_hull[None, :]
+    jj, ii = np.nonzero(np.tril(close.T, -1))  # row j, column i < j: row-major is that order
+    near = list(zip(ii.tolist(), jj.tolist(), strict=True))
     inter = {ij: _overlap(hulls[live[ij[0]].id], hulls[live[ij[1]].id]) for ij in near}
     # the loop reads a pair's gap only where the later piece is tiny (below) or either piece
     # is off the floor (the flight tests): the gaps of those pairs alone (31 of the real
@@ -410,8 +413,13 @@ def merge_pieces(
     tiny_of = [areas[s.id] < SMALL_AREA_M2 and (s.height_m - s.min_y_m) >= np.sqrt(areas[s.id]) for s in live]
     lifted = [s.min_y_m >= LIFT_M for s in live]
     read = [(i, j) for i, j in near if tiny_of[j] or lifted[i] or lifted[j]]
-    gaps = _pair_distances([polys[s.id] for s in live], np.array([i for i, _ in read], dtype=np.intp),
-                           np.array([j for _, j in read], dtype=np.intp), np.array([inter[ij] for ij in read]))
+    # the hulls of those pairs made once each (_Poly), numbered in the order first met
+    at: dict[int, int] = {}
+    for ij in read:
+        for k in ij:
+            at.setdefault(k, len(at))
+    gaps = _pair_distances([_Poly.of(hulls[live[k].id]) for k in at], np.array([at[i] for i, _ in read], dtype=np.intp),
+                           np.array([at[j] for _, j in read], dtype=np.intp), np.array([inter[ij] for ij in read]))
     gap_of = {ij: float(g) for ij, g in zip(read, gaps, strict=True)}
     for j, b in enumerate(live):
         best = None
