@@ -224,13 +224,18 @@ def _grouped(points: np.ndarray, labels: np.ndarray, n_labels: int, step: int = 
     label, and the count per label."""
     lab = labels[::step, ::step]
     wd = lab.shape[1]
-    key = lab.ravel() + 1  # 0 = unlabelled, sorts first
     # numpy's stable sort is a radix sort for 8- and 16-bit keys (0.9 / 1.9 ms for a
     # 640 x 480 frame here, against ~10 ms for int32)
     if n_labels + 1 <= 256:
-        key = key.astype(np.uint8)
-    elif n_labels + 1 <= 32767:
-        key = key.astype(np.int16)
+        # the labels plus one written as bytes in one pass over the strided grid (0..255:
+        # the same keys as int32 plus one cast down; no int32 copy first)
+        key = np.empty(lab.shape, dtype=np.uint8)
+        np.add(lab, 1, out=key, casting="unsafe")  # 0 = unlabelled, sorts first
+        key = key.ravel()
+    else:
+        key = lab.ravel() + 1
+        if n_labels + 1 <= 32767:
+            key = key.astype(np.int16)
     counts = _count(key, n_labels + 1)
     idx = np.argsort(key, kind="stable")[counts[0]:]
     if step > 1:  # indices into the full frame: no copy of the strided grid
