@@ -248,3 +248,31 @@ def test_tread_levels_at_candidate_bins_are_those_of_every_bin():
         assert tread_levels(y) == want
         found += len(want) >= 2
     assert found > 50  # the heaps made treads, not only empty answers
+
+
+def test_find_treads_many_is_find_treads_of_each():
+    """The clouds' histograms made in one pass (find_treads_many, as the classification asks)
+    give each cloud find_treads' own answer: flights, one-step clouds, walls, heaps of noise,
+    clouds too small to look at, with NaN rows and beyond MAX_POINTS."""
+    from semsynth.perception.stairs import MAX_POINTS, find_treads_many
+
+    rng = np.random.default_rng(12)
+    clouds = [
+        _seen(prim.stairs_up(4, 0.17, 0.28, 1.0, 0.1, 2.0)),
+        _seen(prim.stairs_up(1, 0.17, 0.30, 1.0, 0.0, 2.0)),
+        _seen(prim.box_between((-1.5, 0.0, 3.0), (1.5, 2.4, 3.1))),
+        rng.normal(size=(30, 3)).astype(np.float32),
+        np.zeros((0, 3), dtype=np.float32),
+    ]
+    for _ in range(40):
+        n = int(rng.integers(50, 2 * MAX_POINTS))
+        pts = rng.uniform(-1.0, 1.0, (n, 3)).astype(np.float32)
+        for _ in range(int(rng.integers(0, 4))):  # level heaps one riser or so apart
+            k = int(rng.integers(0, n))
+            pts[:k, 1] = rng.normal(rng.uniform(0.0, 1.2), 0.01, k)
+        if rng.random() < 0.2:
+            pts[rng.integers(0, n, 5), int(rng.integers(0, 3))] = np.nan
+        clouds.append(pts[rng.permutation(n)])
+    assert sum(find_treads(c).flight for c in clouds) >= 1
+    assert find_treads_many(clouds) == [find_treads(c) for c in clouds]
+    assert find_treads_many([]) == []

@@ -298,6 +298,21 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     are one riser, two risers, ... below the floor and run away from the camera. Pass the
     level points only (:func:`level_mask`) there: a pit's walls would bury the treads.
     """
+    pts, y = _tread_cloud(points)
+    return _treads(pts, y, _finite_levels(y), below_floor)
+
+
+def find_treads_many(clouds: list[np.ndarray]) -> list[Treads]:
+    """``[find_treads(c) for c in clouds]`` (above the floor), the height histograms of all
+    the clouds made in one pass (:func:`_levels_many`): the classification asks about ~10
+    segments a frame, and most of each call was numpy's set-up on arrays of ~100 bins."""
+    prepared = [_tread_cloud(c) for c in clouds]
+    levels = _levels_many([y for _, y in prepared])
+    return [_treads(pts, y, lv, False) for (pts, y), lv in zip(prepared, levels, strict=True)]
+
+
+def _tread_cloud(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points find_treads looks at (at most MAX_POINTS, finite) and their float64 heights."""
     pts = np.asarray(points).reshape(-1, 3)
     # finite throughout (segments are): looked at over the whole cloud, contiguous as it
     # comes, before the striding (a pass over the strided subset took ~10 x as long here:
@@ -307,8 +322,70 @@ def find_treads(points: np.ndarray, below_floor: bool = False) -> Treads:
     pts = pts[:: -(-len(pts) // MAX_POINTS)] if len(pts) > MAX_POINTS else pts
     if not clean:
         pts = pts[np.isfinite(pts).all(axis=1)]
-    y = pts[:, 1].astype(np.float64)  # the heights decide; x and z are read only for a flight
-    levels = [v for v in _finite_levels(y) if (v < -RISER_M[0] / 2 if below_floor else v > RISER_M[0] / 2)]
+    return pts, pts[:, 1].astype(np.float64)  # the heights decide; x and z are read only for a flight
+
+
+def _levels_many(ys: list[np.ndarray]) -> list[list[float]]:
+    """``[_finite_levels(y) for y in ys]`` with the histograms, windows, rings and peaks of
+    all the clouds in one set of numpy calls: each cloud's bins laid out after the last
+    one's with its own zero padding (the ring's r1 bins, the peak's 4), so no bin sees
+    another cloud's; the counts and their running sums are integers (exact in float64
+    whatever they are added to), the rest the same operations bin for bin; each hit's level
+    is the mean over its own cloud's heights as there (tests/test_stairs.py compares them)."""
+    out: list[list[float]] = [[] for _ in ys]
+    use = [k for k, y in enumerate(ys) if len(y) >= 2 * MIN_TREAD_POINTS]
+    if not use:
+        return out
+    r1, h = RING_BINS[1], HALF_WINDOW_BINS
+    w = 2 * h + 1
+    n = np.array([len(ys[k]) for k in use], dtype=np.int64)
+    heights = np.concatenate([ys[k] for k in use])
+    first = np.cumsum(n) - n
+    lo = np.minimum.reduceat(heights, first) - RING_BINS[1] * BIN_M
+    nb = np.ceil((np.maximum.reduceat(heights, first) - lo) / BIN_M).astype(np.int64) + RING_BINS[1] + 1
+    need = np.maximum(MIN_TREAD_POINTS, MIN_TREAD_SHARE * n)
+    base = np.cumsum(nb + 2 * r1) - (nb + 2 * r1)  # each cloud's padded counts start here
+    bins = ((heights - np.repeat(lo, n)) / BIN_M).astype(np.int64) + np.repeat(base + r1, n)
+    padded = np.bincount(bins, minlength=int((nb + 2 * r1).sum())).astype(np.float64)
+    csum = np.zeros(padded.size + 1)
+    padded.cumsum(out=csum[1:])
+    cloud = np.repeat(np.arange(len(use)), nb)  # each bin's cloud and its number there
+    local = np.arange(int(nb.sum())) - np.repeat(np.cumsum(nb) - nb, nb)
+    at = base[cloud] + local  # bin i of its cloud: padded[at + r1]
+    window = csum[at + r1 + h + 1] - csum[at + r1 - h]
+    cand = (window >= need[cloud]).nonzero()[0]
+    if cand.size == 0:
+        return out
+    ring = padded[at[cand][:, None] + _RING]
+    ring.sort(axis=1)
+    m = _RING.size
+    background = (ring[:, (m - 1) // 2] + ring[:, m // 2]) / 2 * w
+    wbase = np.cumsum(nb + 8) - (nb + 8)  # each cloud's windows with 4 zeros either side
+    wp = np.zeros(int((nb + 8).sum()))
+    wp[wbase[cloud] + 4 + local] = window
+    peak_max = wp[(wbase[cloud] + local)[cand][:, None] + _PEAK].max(axis=1)
+    wc = window[cand]
+    hits = cand[(wc >= PEAK_GAIN * np.maximum(background, 1.0)) & (wc >= peak_max)]
+    levels: list[list[float]] = [[] for _ in use]
+    for g in hits:  # in bin order within each cloud, as there
+        c = int(cloud[g])
+        y = ys[use[c]]
+        centre = lo[c] + (local[g] + 0.5) * BIN_M
+        band = np.abs(y - centre) <= LEVEL_BAND_M
+        levels[c].append(float(y[band].mean()))
+    for c, k in enumerate(use):
+        merged: list[float] = []
+        for v in sorted(levels[c]):
+            if merged and v - merged[-1] < RISER_M[0] / 2:
+                continue
+            merged.append(v)
+        out[k] = merged
+    return out
+
+
+def _treads(pts: np.ndarray, y: np.ndarray, raw_levels: list[float], below_floor: bool) -> Treads:
+    """find_treads from its cloud (:func:`_tread_cloud`) and the cloud's levels."""
+    levels = [v for v in raw_levels if (v < -RISER_M[0] / 2 if below_floor else v > RISER_M[0] / 2)]
     first = any(RISER_M[0] <= abs(v) <= RISER_M[1] for v in levels)
     if len(levels) < 2:
         return Treads(tuple(levels), why=f"{len(levels)} tread(s): a flight needs two or more", first_step=first)
