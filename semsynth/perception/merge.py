@@ -466,6 +466,14 @@ def merge_pieces(
     for i in range(n):
         if i in present and i not in drop:
             group[i] = root(i)
+    return _regrouped(segmentation, segments, group, thresholds or FeatureThresholds(), merged, len(drop))
+
+
+def _regrouped(segmentation: Segmentation, segments: list[SegmentFeatures], group: np.ndarray,
+               t: FeatureThresholds, merged: int, dropped: int) -> MergeResult:
+    """The segmentation and features with each old id ``i`` joined into ``group[i]`` (a
+    root id; -1: dropped), renumbered by size, largest first, as Segmentation promises."""
+    n = segmentation.n_segments
     sizes = np.asarray(segmentation.sizes) if segmentation.sizes is not None else None
     counts = np.zeros(n, dtype=np.int64)
     if sizes is not None and len(sizes) == n:
@@ -479,7 +487,6 @@ def merge_pieces(
     new_id = np.array([rank[g] if g >= 0 else -1 for g in group], dtype=np.int64)
     labels = relabel(np.asarray(segmentation.labels), new_id)
     new_sizes = np.array([counts[r] for r in roots], dtype=np.int64)
-    t = thresholds or FeatureThresholds()
     parts: dict[int, list[SegmentFeatures]] = {}
     for f in segments:
         if new_id[f.id] >= 0:
@@ -490,7 +497,7 @@ def merge_pieces(
         segments=feats,
         new_id=new_id,
         merged=merged,
-        dropped=len(drop),
+        dropped=dropped,
     )
 
 
@@ -534,29 +541,10 @@ def absorb_into_flights(
                 grew = True
     if all(len(ms) == 1 for ms in members.values()):
         return None
-    group = {s.id: s.id for s in segments}
+    group = np.full(segmentation.n_segments, -1, dtype=np.int64)
+    for s in segments:
+        group[s.id] = s.id
     for f, ms in members.items():
-        for m in ms:
-            group[m] = f
-    n = segmentation.n_segments
-    counts: dict[int, int] = {}
-    for s in segments:
-        counts[group[s.id]] = counts.get(group[s.id], 0) + s.n_points
-    roots = sorted(counts, key=lambda r: -counts[r])
-    rank = {r: k for k, r in enumerate(roots)}
-    new_id = np.full(n, -1, dtype=np.int64)
-    for s in segments:
-        new_id[s.id] = rank[group[s.id]]
-    labels = relabel(np.asarray(segmentation.labels), new_id)
-    sizes = None
-    if segmentation.sizes is not None and len(segmentation.sizes) == n:
-        old = np.asarray(segmentation.sizes)
-        sizes = np.array([sum(int(old[s.id]) for s in segments if group[s.id] == r) for r in roots], dtype=np.int64)
-    t = thresholds or FeatureThresholds()
-    parts: dict[int, list[SegmentFeatures]] = {}
-    for s in segments:
-        parts.setdefault(int(new_id[s.id]), []).append(s)
-    feats = [join_features(sorted(parts[k], key=lambda f: -f.n_points), k, t) for k in sorted(parts)]
+        group[ms] = f
     joined = sum(len(ms) - 1 for ms in members.values())
-    return MergeResult(segmentation=Segmentation(labels, segmentation.method, len(roots), sizes),
-                       segments=feats, new_id=new_id, merged=joined, dropped=0)
+    return _regrouped(segmentation, segments, group, thresholds or FeatureThresholds(), joined, 0)
