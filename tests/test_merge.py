@@ -185,6 +185,14 @@ def test_a_flights_upper_steps_join_it_one_step_at_a_time():
     assert [s.id for s in res.segments] == [0, 1, 2, 3] and res.segments[1].n_points == 300
     assert absorb_into_flights(seg, segs, flights=set(), candidates={1, 2}) is None
     assert absorb_into_flights(seg, segs, flights={0}, candidates={4, 5}) is None
+    # in front of the flight, on the floor: one riser high, its first step; a box is not
+    first = _piece(6, 1.85, 2.0 - FLIGHT_GAP_M / 2, 0.0, 0.16, n=60)
+    crate = _piece(7, 1.85, 2.0 - FLIGHT_GAP_M / 2, 0.0, 0.40, n=60, x=0.3)
+    segs2 = [flight, first, crate]
+    seg2 = Segmentation(np.repeat(np.array([0, 6, 7], dtype=np.int32), 4).reshape(3, 4), "fast", 8,
+                        np.array([400, 0, 0, 0, 0, 0, 60, 60]))
+    res2 = absorb_into_flights(seg2, segs2, flights={0}, candidates={6, 7})
+    assert res2 is not None and res2.new_id[6] == res2.new_id[0] != res2.new_id[7]
 
 
 def test_a_realsense_flight_in_pieces_is_drawn_whole():

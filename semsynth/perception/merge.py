@@ -340,6 +340,14 @@ def _beyond(a: SegmentFeatures, b: SegmentFeatures) -> bool:
     return rb > ra and b.min_y_m > a.min_y_m + RISER_M[0]
 
 
+def _first_step(c: SegmentFeatures, m: SegmentFeatures) -> bool:
+    """``c`` could be the first step in front of a flight piece ``m``: nearer the camera,
+    standing on the floor and one riser high (RISER_M, building codes)."""
+    rc = float(np.hypot(c.centroid_m[0], c.centroid_m[2]))
+    rm = float(np.hypot(m.centroid_m[0], m.centroid_m[2]))
+    return rc < rm and c.min_y_m < RISER_M[0] / 2 and RISER_M[0] / 2 <= c.height_m <= RISER_M[1]
+
+
 def relabel(labels: np.ndarray, new_id: np.ndarray) -> np.ndarray:
     """(H, W) int32: each pixel's label ``k`` (>= 0) replaced by ``new_id[k]``, -1 kept.
 
@@ -534,7 +542,8 @@ def absorb_into_flights(
         grew = False
         for c in sorted(free, key=lambda i: -by_id[i].n_points):
             hit = next((f for f, ms in members.items() for m in ms
-                        if _beyond(by_id[m], by_id[c]) and _distance(polys[m], polys[c]) <= FLIGHT_GAP_M), None)
+                        if (_beyond(by_id[m], by_id[c]) or _first_step(by_id[c], by_id[m]))
+                        and _distance(polys[m], polys[c]) <= FLIGHT_GAP_M), None)
             if hit is not None:
                 members[hit].append(c)
                 free.discard(c)
