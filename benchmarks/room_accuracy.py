@@ -37,11 +37,14 @@ def score(weights: Path, split: str, rooms: int, threshold: float) -> dict:
     from semsynth.learning.pointnet import PointNet
     from semsynth.learning.room_segments import load_or_build
 
-    ds = load_or_build(split, rooms, 0).to_dataset()
-    ck = torch.load(weights, map_location="cpu", weights_only=True)
-    model = PointNet(**ck["meta"]["model"])
+    try:
+        ck = torch.load(weights, map_location="cpu", weights_only=True)
+        model = PointNet(**ck["meta"]["model"])
+    except Exception as exc:  # missing, or not a weights file of ours
+        raise ValueError(f"{weights}: not a SemSynth weights file ({type(exc).__name__})") from None
     if model.config["n_classes"] != len(FINE_CLASSES):
-        raise SystemExit(f"{weights}: {model.config['n_classes']} outputs; this script scores 14-output models")
+        raise ValueError(f"{weights}: {model.config['n_classes']} outputs; this script scores 14-output models")
+    ds = load_or_build(split, rooms, 0).to_dataset()
     model.load_state_dict({k: v.float() for k, v in ck["model"].items()})
     points = int(ck["meta"].get("points") or ck["meta"]["config"]["points"])
     sem = predict_dataset(model, ds, points) @ semantic_matrix().numpy()
@@ -67,7 +70,11 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|")
     for split in ("val", "test"):
         for w in args.weights:
-            r = score(w, split, args.rooms, args.threshold)
+            try:
+                r = score(w, split, args.rooms, args.threshold)
+            except ValueError as exc:
+                print(exc, file=sys.stderr)
+                return 2
             print(f"| {w} | {split} | {r['furniture']} / {r['other']} | {100 * r['best_right']:.1f} % | "
                   f"{100 * r['labelled_right']:.1f} % | {100 * r['other_under']:.1f} % |")
     return 0

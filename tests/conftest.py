@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
 from pathlib import Path
+from types import ModuleType
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
@@ -16,6 +19,20 @@ import pytest  # noqa: E402
 # worktree lives one level deeper than a clone).
 SHARED = Path(os.environ.get("SEMSYNTH_SHARED") or Path(__file__).resolve().parents[2] / "shared")
 REAL_DEPTH = SHARED / "data" / "real" / "kinect_chair_depth.png"
+
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def benchmark_module(name: str) -> ModuleType:
+    """benchmarks/NAME.py as a module (the scripts are not a package; no sys.path change).
+    Registered in sys.modules first, as importlib's recipe says, so its dataclasses resolve."""
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
 
 
 def in_ci() -> bool:

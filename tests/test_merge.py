@@ -199,17 +199,9 @@ def test_a_realsense_flight_in_pieces_is_drawn_whole():
     """Rendered room 970020 (RealSense, 2-4 m): the network is sure of the flight's first
     steps, the noise blurs the treads above them, and the segmentation leaves the upper
     steps as five unlabelled pieces; after classification they join the flight."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    from conftest import benchmark_module
 
-    spec = importlib.util.spec_from_file_location(
-        "real_frames", Path(__file__).resolve().parents[1] / "benchmarks" / "real_frames.py")
-    real_frames = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(spec.name, real_frames)  # its dataclasses look their module up there
-    spec.loader.exec_module(sys.modules[spec.name])
-    real_frames = sys.modules[spec.name]
-    _, _, cam, frame, _ = real_frames.rendered_room(20, 970_000)
+    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(20, 970_000)
     k = next(i for i, o in enumerate(frame.objects) if o.kind == "stairs_up")
     for merge, pieces in ((False, None), (True, 1)):
         res = Pipeline(camera=cam, merge=merge).run(frame.depth)

@@ -170,11 +170,9 @@ def _room_sets(cfg: TrainConfig) -> tuple[Dataset | None, Dataset | None, Datase
     out = []
     for split, n in (("train", cfg.room_train), ("val", cfg.room_val), ("test", cfg.room_test)):
         ds = load_or_build(split, n, cfg.seed, cfg.cache_dir, cfg.progress).to_dataset() if n else None
-        if ds is not None and cfg.room_other == "uniform":
+        if ds is not None and cfg.room_other is not None:  # "uniform" or "drop": outliers
             ds = Dataset(ds.points, np.where(ds.fine == OTHER_FINE, CLUTTER, ds.fine), ds.kind, ds.styles, ds.scale)
-        elif ds is not None and cfg.room_other == "drop":
-            ds = Dataset(ds.points, np.where(ds.fine == OTHER_FINE, CLUTTER, ds.fine), ds.kind, ds.styles, ds.scale)
-            if split == "train":
+            if cfg.room_other == "drop" and split == "train":
                 ds = ds.subset(ds.fine != CLUTTER)  # validation keeps them: what is drawn on them counts
         out.append(ds)
     return tuple(out)
