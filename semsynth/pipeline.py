@@ -35,6 +35,8 @@ from semsynth.perception.stairs import (
     LEVEL_BAND_M,
     LEVEL_STEP_PX,
     Treads,
+    descent_mask,
+    even_flight,
     find_treads,
     find_treads_many,
     flight_footprint,
@@ -714,6 +716,17 @@ def _add_stairwells(
                 treads = find_treads(tp, below_floor=True)
                 if treads.flight:
                     break
+            if not treads.flight:
+                # treads one row tall each fail any level test: the walk down each column
+                # (descent_mask), on the smoothed heights, whose levels stand out where the
+                # raw flying pixels blur them (see DESCENT_CAP_ROWS for what it was measured on)
+                walk = smooth if not bridged else level_cloud(pts[crop])
+                treads = find_treads(walk[descent_mask(walk, pix[crop])], below_floor=True)
+                if not even_flight(treads):  # a weaker test: it must see more (even_flight)
+                    continue
+                # the footprint from the whole walk: a landing seen as deep as it is ends the
+                # flight there (flight_footprint's LANDING_DEPTH), not one run past it
+                tp = walk[descent_mask(walk, pix[crop], cap=h)]
             if not treads.flight:
                 continue
             # the flight is the hole's part over its treads (their top view: from the top tread's

@@ -9,7 +9,15 @@ import pytest
 
 from semsynth.learning import shapes
 from semsynth.perception.camera import Camera, Pose
-from semsynth.perception.stairs import fill_rows, find_treads, level_mask, smooth_rows
+from semsynth.perception.stairs import (
+    Treads,
+    descent_mask,
+    even_flight,
+    fill_rows,
+    find_treads,
+    level_mask,
+    smooth_rows,
+)
 from semsynth.pipeline import Pipeline
 from semsynth.sim import SENSORS, PlacedMesh, SceneSpec, make_scene, render
 from semsynth.sim import primitives as prim
@@ -205,3 +213,72 @@ def test_a_stairwell_of_thin_strips_is_found_with_the_one_row_step():
     assert len(down) == 1
     flight = next(o.index for o in frame.objects if o.kind == "stairs_down")
     assert (frame.instance[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.5
+
+
+def _column_cloud(heights: list[float], depth: list[float], width: int = 4) -> np.ndarray:
+    """An organised cloud (rows, width, 3) whose every column holds these heights and
+    distances, the nearest (first) in the bottom row."""
+    rows = len(heights)
+    pts = np.zeros((rows, width, 3), dtype=np.float32)
+    pts[..., 0] = np.linspace(-0.3, 0.3, width)
+    pts[::-1, :, 1] = np.asarray(heights, dtype=np.float32)[:, None]
+    pts[::-1, :, 2] = np.asarray(depth, dtype=np.float32)[:, None]
+    return pts
+
+
+def test_the_walk_down_keeps_one_row_treads_and_stops_at_the_far_wall():
+    """Treads one row each (Kinect v2 at 2-3 m, rendered room 940040), then the lower floor
+    eight rows deep, then the far wall rising: the walk keeps the treads, three rows of the
+    floor (DESCENT_CAP_ROWS) and nothing of the wall; an object in the hole stops a column."""
+    heights = [-0.19, -0.38, -0.57] + [-0.76] * 8 + [-0.70, -0.60, -0.50]
+    depth = [2.1, 2.4, 2.7] + list(np.linspace(3.0, 3.5, 8)) + [3.8] * 3
+    pts = _column_cloud(heights, depth)
+    within = np.ones(pts.shape[:2], dtype=bool)
+    kept = descent_mask(pts, within)
+    rows = pts.shape[0]
+    assert kept[rows - 3 :].all()  # the three treads (the bottom rows)
+    assert kept[rows - 11 : rows - 3].sum(axis=0).tolist() == [3] * 4  # the floor, capped
+    assert not kept[: rows - 11].any()  # the far wall
+    within[rows - 2, 0] = False  # a reading outside the hole, one row in: column 0 stops there
+    kept = descent_mask(pts, within)
+    assert kept[:, 0].sum() == 1 and kept[rows - 1, 0]
+
+
+def test_a_walked_flight_needs_three_treads_at_even_runs():
+    """A pit's near edge gives a "tread" of mixed pixels over the pit's floor: two levels
+    (pit rooms 910546, 940546, 980533), or three at uneven runs (940559). A flight found by
+    the walk must show three treads or more, their runs within RISER_SPREAD of each other."""
+    even = Treads((-0.54, -0.36, -0.18), ((0.0, 2.7), (0.0, 2.4), (0.0, 2.1)), flight=True, why="flight")
+    assert even_flight(even)
+    two = Treads((-0.31, -0.13), ((-0.3, 3.1), (-0.5, 2.6)), flight=True, why="flight")
+    assert not even_flight(two)
+    uneven = Treads((-0.42, -0.29, -0.14), ((0.01, 2.3), (-0.06, 2.13), (-0.4, 1.7)), flight=True, why="flight")
+    assert not even_flight(uneven)
+    assert not even_flight(Treads((-0.54, -0.36, -0.18), even.centres_m, flight=False, why="no"))
+
+
+def test_a_stairwell_of_one_row_treads_under_kinect2_is_found():
+    """Rendered room 940040 (benchmarks/real_frames.py's rendered_room, Kinect v2): treads one
+    row each, which no level test keeps; the walk down finds the flight, its segment on it."""
+    from semsynth.sim import render_worn
+
+    seed = 940040
+    spec = make_scene(seed, kind="stairs_down", furniture=True, styles="held_out")
+    cam, frame = render_worn(spec, "kinect2", seed)
+    res = Pipeline(camera=cam, classifier=None).run(frame.depth)
+    down = [s for s in res.scene["segments"] if s["label"] == "stairs_down"]
+    assert len(down) == 1 and down[0]["treads"] >= 3
+    flight = next(o.index for o in frame.objects if o.kind == "stairs_down")
+    assert (frame.instance[res.segmentation.labels == down[0]["id"]] == flight).mean() >= 0.5
+
+
+@pytest.mark.parametrize("seed", [910546, 940559])
+def test_a_pit_walked_down_is_no_stairwell(seed):
+    """Pit rooms 910546 (Kinect v2) and 940559 (RealSense; benchmarks/ground_rooms.py's
+    pit_room): the walk down their holes found a "flight" before even_flight."""
+    from semsynth.sim import render_worn
+
+    spec = make_scene(seed, kind="hole")
+    cam, frame = render_worn(spec, "kinect2" if seed == 910546 else "realsense_d435", seed)
+    res = Pipeline(camera=cam, classifier=None).run(frame.depth)
+    assert not [s for s in res.scene["segments"] if s["label"] in ("stairs_up", "stairs_down")]

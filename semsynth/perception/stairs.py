@@ -96,6 +96,21 @@ LEVEL_SMOOTH_PX = 9
 # 3 cm 30 (the RealSense model's noise, sigma 1-3 cm, then leaves too few neighbours), 5 cm 31.
 SMOOTH_BAND_M = 0.05
 
+# descent_mask: a column's walk stops where the height rises this far over the lowest it
+# has met (LEVEL_BAND_M, a tread's half-thickness in find_treads), and keeps at most this
+# many rows of one level. Measured on the five Kinect v2 stairwells of the rendered rooms
+# 920000 and 940000-970000 that the level test lost (920058, 940004, 940040, 940058,
+# 970004; treads one row each, see descent_mask), on their smoothed heights: a cap of 3
+# rows found 4 of them, 4 rows 2, no cap 1 (the lower floor's rows made the treads too
+# small a share of the cloud); the raw heights instead of the smoothed lost a tread of
+# 940058 to its flying pixels. A flight found so must show DESCENT_MIN_TREADS treads at
+# even runs (even_flight). End to end (the rendered rooms 910000, 920000, 940000-980000,
+# 60 each, 133 flights, and 420 pit rooms): 7 more flights labelled stairs_down (124 ->
+# 131), none lost, no stairs on the pit rooms nor on the 280 frames without stairs.
+DESCENT_BAND_M = 0.03
+DESCENT_CAP_ROWS = 3
+DESCENT_MIN_TREADS = 3
+
 
 @dataclass(frozen=True)
 class Treads:
@@ -266,6 +281,64 @@ def smooth_rows(points: np.ndarray, width: int, band: float = SMOOTH_BAND_M) -> 
         out = np.stack([t / count for t in totals], axis=-1)
     out[~finite] = np.nan
     return out
+
+
+def descent_mask(points_g: np.ndarray, within: np.ndarray, band: float = DESCENT_BAND_M,
+                 cap: int = DESCENT_CAP_ROWS) -> np.ndarray:
+    """(H, W) bool: in each image column, the pixels of ``within`` met walking up the image
+    from the column's nearest one while the surface keeps going down, a stairwell's treads
+    seen from its top. The level test (:func:`level_mask`) needs the pixel a row or two away
+    to lie on the same tread; from a Kinect v2 at 512 x 424 a stairwell 2-3 m off shows each
+    tread as a single row (rendered rooms 940040, 940058: treads at -0.19, -0.38, -0.57 m
+    in consecutive rows, the lower floor beyond), so the test keeps 1-5 % of them. Here a
+    column stops where the height rises more than ``band`` over the lowest it has met (the
+    far wall begins) or where it leaves ``within`` on a reading (an object in the hole), and
+    keeps at most ``cap`` rows of one level, so a landing or the lower floor beyond, tens of
+    rows deep, does not outweigh the one-row treads in find_treads' height histogram (its
+    tread share, MIN_TREAD_SHARE, is of the whole cloud). Rows without a reading are passed
+    over. ``points_g``: the ground-frame cloud (H, W, 3), smoothed along the rows
+    (:func:`level_cloud`) against noise."""
+    h, w = within.shape
+    y = points_g[..., 1]
+    seen = np.isfinite(y)
+    walking = np.zeros(w, dtype=bool)
+    done = np.zeros(w, dtype=bool)
+    lowest = np.full(w, np.inf)
+    level = np.full(w, np.nan)
+    rows_at_level = np.zeros(w, dtype=np.int64)
+    out = np.zeros((h, w), dtype=bool)
+    for r in range(h - 1, -1, -1):  # the image's bottom rows are the nearest
+        inside = within[r] & seen[r]
+        walking |= inside & ~done
+        left = walking & ~within[r] & seen[r]
+        with np.errstate(invalid="ignore"):
+            rose = walking & inside & (y[r] > lowest + band)
+            keep = walking & inside & ~rose
+            same = keep & (np.abs(y[r] - level) <= band)
+        rows_at_level = np.where(same, rows_at_level + 1, np.where(keep, 1, rows_at_level))
+        level = np.where(keep & ~same, y[r], level)
+        full = keep & (rows_at_level > cap)
+        stop = left | rose | full
+        done |= stop
+        walking &= ~stop
+        keep &= ~full
+        out[r] = keep
+        lowest = np.where(keep, np.minimum(lowest, y[r]), lowest)
+    return out
+
+
+def even_flight(treads: Treads, min_treads: int = DESCENT_MIN_TREADS, spread: float = RISER_SPREAD) -> bool:
+    """A flight of at least ``min_treads`` treads whose runs (the distances between
+    consecutive treads' centres in top view) are as even as its risers must be: what a
+    flight found by :func:`descent_mask`'s walk must show. The walk keeps the hole's near
+    edge, where a depth edge leaves mixed pixels between the floor and a pit's bottom; as a
+    "tread" there (at -0.13 m over a 0.31-0.36 m pit) they made two-tread flights of 5 of
+    the 420 pit rooms of benchmarks/real_frames.py --pits 60 (seeds 910000, 920000,
+    940000-980000), and a three-tread one with runs of 0.18 and 0.55 m (940559)."""
+    if not treads.flight or len(treads.levels_m) < min_treads or len(treads.centres_m) < 2:
+        return False
+    runs = np.linalg.norm(np.diff(np.asarray(treads.centres_m), axis=0), axis=1)
+    return bool(runs.min() > 0 and runs.max() <= spread * runs.min())
 
 
 def _level_towards(points_g: np.ndarray, step: int, max_tilt: float, axis: int) -> np.ndarray:
@@ -480,6 +553,14 @@ def _treads(pts: np.ndarray, y: np.ndarray, raw_levels: list[float], below_floor
 # landings seen deep (0.28-0.46 m) 4.5-11 x (7); landings that range or the far wall cut
 # to a 0.05-0.06 m strip count as a tread.
 LANDING_DEPTH = 3.0
+# ... or when it holds this many times the median tread's points: the lower floor beyond a
+# stairwell whose treads are one row each (descent_mask's flights, Kinect v2), seen through
+# a strip of the far wall only 0.13 m deep but 704 points against the treads' 61-184
+# (rendered room 940058; in 920058, 940004 and 940040 the landing is deep enough). Without
+# it 940058's segment was 71 % lower floor and off the flight; with it the flights and
+# scores of the rendered rooms 910000, 920000 and 940000-980000 (60 each) found by the
+# level test are unchanged.
+LANDING_POINTS = 3.0
 
 
 @dataclass(frozen=True)
@@ -553,7 +634,12 @@ def flight_footprint(points: np.ndarray, treads: Treads, wall_m: float = 0.0) ->
     along = [_along_across(xz, u)[0] for xz in on]
     lo = min(float(np.percentile(a, 2)) for a in along)
     seen = [float(np.percentile(a, 90) - np.percentile(a, 10)) for a in along]
-    if len(along) > 1 and seen[-1] > LANDING_DEPTH * float(np.median(seen[:-1])):
+    counts = [len(xz) for xz in on]
+    landing = len(along) > 1 and (
+        seen[-1] > LANDING_DEPTH * float(np.median(seen[:-1]))
+        or counts[-1] > LANDING_POINTS * float(np.median(counts[:-1]))
+    )
+    if landing:
         hi = float(np.percentile(along[-1], 2))  # the landing starts where the flight ends
     else:
         hi = float(np.percentile(along[-1], 98))
