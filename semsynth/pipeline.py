@@ -333,7 +333,7 @@ class Pipeline:
                     # kept apart, so whole: a union of pieces each under half on a wall is too
                     wall_ids = {int(merged.new_id[k]) for k in wall_ids if merged.new_id[k] >= 0}
             lap("features")
-            labels = self._classify(segments, stairwells, wall_ids)
+            labels = self._classify(segments, stairwells, wall_ids, grid=(points_g, segmentation.labels))
             if self.merge:  # a flight's upper steps, left unlabelled, are the flight's
                 segmentation, segments, labels = self._join_flights(segmentation, segments, labels)
             lap("classify")
@@ -367,7 +367,7 @@ class Pipeline:
 
     def _classify(
         self, segments: list[SegmentFeatures], stairwells: dict[int, Treads] | None = None,
-        walls: set[int] | None = None,
+        walls: set[int] | None = None, grid: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> list[SegmentLabel]:
         """Semantic label per segment, ``None`` below the probability threshold.
 
@@ -399,6 +399,12 @@ class Pipeline:
         its 11 segments. Their ``prediction`` is None, so scene.json's ``raw_label`` and
         ``prob`` are null there: null means "not classified", ``label_reason`` says why
         (no_classifier, wall; a stairwell is labelled stairs).
+
+        ``grid``: the ground-frame cloud (H, W, 3) and the segment image the segments came
+        from. Where the network is sure of stairs and the segment's points show no flight,
+        its treads are looked for again among its level pixels only (:func:`_level_treads`):
+        seen from their foot, a flight's risers face the camera and fill the height
+        histogram between the treads.
         """
         stairwells = stairwells or {}
         walls = walls or set()
@@ -427,6 +433,9 @@ class Pipeline:
                 treads = stairwells[s.id]
             else:
                 treads = next(found) if on else no_treads
+            if (grid is not None and on and not wall and not treads.flight and not treads.first_step
+                    and r is not None and r.label == SemanticClass.STAIRS and r.prob >= self.prob_threshold):
+                treads = _level_treads(*grid, s.id)
             label, reason = self._verdict(r, treads, s.id in stairwells, wall)
             if label == SemanticClass.STAIRS and treads.flight:
                 label = resolve_stairs(label, below_floor=treads.direction == "down")
@@ -747,6 +756,40 @@ def _add_stairwells(
         return segmentation, {}
     return Segmentation(labels, segmentation.method, nseg, None if sizes is None else np.asarray(sizes),
                         segmentation.apart_ids), found
+
+
+def _level_treads(points_g: np.ndarray, seg_labels: np.ndarray, seg_id: int) -> Treads:
+    """find_treads on the level pixels of one segment (stairs.level_mask over its box): a
+    flight seen from its foot shows its risers, and under stereo noise their pixels bury
+    the treads' peaks (rendered rooms 950038 and 980056, RealSense at 2.6-3.9 m: risers
+    between every tread, a tread's window 2.2 x its ring, under find_treads' PEAK_GAIN;
+    the network called both stairs at p = 1.00). The level test drops the risers, as it
+    drops a stairwell's walls. Only segments the network is sure are stairs and whose
+    points show no flight are looked at again (Pipeline._classify). Measured on the
+    rendered rooms 910000, 920000 and 940000-980000 (60 each; 133 flights, 280 frames
+    without stairs, nothing else changed) and the 8 real frames: asked of 3 rendered
+    segments (all on flights; 950038 and 980056 found, 970002's upper steps not) and 3 real
+    ones (built-in cupboards: a "flight" coming nearer, refused below; a whiteboard and a
+    workbench: no flight)."""
+    rows, cols = np.nonzero(seg_labels == seg_id)
+    if rows.size == 0:
+        return Treads()
+    box = np.s_[int(rows.min()) : int(rows.max()) + 1, int(cols.min()) : int(cols.max()) + 1]
+    level = level_mask(points_g[box]) & (seg_labels[box] == seg_id)
+    treads = find_treads(points_g[box][level])
+    if treads.flight:
+        # seen from the floor, a flight's higher treads lie farther from the camera: built-in
+        # cupboards on a side wall (real frame pcl_office1, p = 0.91 stairs) gave three
+        # "treads" 0.19-0.21 m apart whose centres came 0.43 m nearer, the flights 0.78 and
+        # 0.65 m farther (950038, 980056)
+        near, far = (float(np.hypot(*treads.centres_m[k])) for k in (0, -1))
+        if far <= near:
+            return Treads(treads.levels_m, treads.centres_m, why="the top tread lies nearer than the first one",
+                          riser_m=treads.riser_m)
+        return treads
+    # only a flight counts here: a first step among the level pixels alone is no evidence
+    # the segment's own points lacked (the cupboards' plinth is one)
+    return Treads(treads.levels_m, treads.centres_m, why=treads.why, riser_m=treads.riser_m)
 
 
 @functools.lru_cache(maxsize=1)

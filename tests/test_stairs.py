@@ -276,3 +276,20 @@ def test_find_treads_many_is_find_treads_of_each():
     assert sum(find_treads(c).flight for c in clouds) >= 1
     assert find_treads_many(clouds) == [find_treads(c) for c in clouds]
     assert find_treads_many([]) == []
+
+
+def test_a_flight_up_whose_risers_bury_its_treads_is_found_among_its_level_pixels():
+    """Rendered room 950038 (benchmarks/real_frames.py's rendered_room, RealSense, 2.7-3.9 m):
+    the network is sure of stairs (p = 1.00) but the stereo noise spreads the risers' pixels
+    over the treads' heights, so the segment's points show no flight; its level pixels do
+    (Pipeline._classify's retry, _level_treads)."""
+    from semsynth.sim import make_scene, render_worn
+
+    seed = 950038
+    spec = make_scene(seed, kind="stairs_up", furniture=True, styles="held_out")
+    cam, frame = render_worn(spec, "realsense_d435", seed)
+    res = Pipeline(camera=cam).run(frame.depth)
+    up = [s for s in res.scene["segments"] if s["label"] == "stairs_up"]
+    assert len(up) == 1 and up[0]["treads"] >= 3
+    flight = next(o.index for o in frame.objects if o.kind == "stairs_up")
+    assert (frame.instance[res.segmentation.labels == up[0]["id"]] == flight).mean() >= 0.9

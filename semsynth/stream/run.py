@@ -233,7 +233,7 @@ class StreamProcessor:
                                        float(s.min_y_m), int(s.height_class), int(s.area_class), int(s.n_points)))
             tracks = self.tracker.update(obs, t)
             lap("track")
-            self._classify(pipe, tracks, segments, segmentation, stairwells, wall_ids)
+            self._classify(pipe, tracks, segments, segmentation, stairwells, wall_ids, points_g)
             lap("classify")
             holes_xz = self._fuse_holes(points_g[hole_mask][:, [0, 2]] if hole_mask.any() else np.empty((0, 2)),
                                         world)
@@ -263,7 +263,7 @@ class StreamProcessor:
 
     # ------------------------------------------------------------------ stages
     def _classify(self, pipe: Pipeline, tracks: list[Track], segments, segmentation, stairwells,
-                  walls: set[int] | None = None) -> None:
+                  walls: set[int] | None = None, points_g: np.ndarray | None = None) -> None:
         if pipe.classifier is None:
             for tr in tracks:
                 if tr.seen_now and tr.evidence.n == 0:
@@ -280,7 +280,8 @@ class StreamProcessor:
         due = due[: self.p.max_classify]
         if not due:
             return
-        preds = pipe._classify([segments[tr.segment_index] for tr in due], stairwells, walls)
+        grid = None if points_g is None else (points_g, segmentation.labels)
+        preds = pipe._classify([segments[tr.segment_index] for tr in due], stairwells, walls, grid=grid)
         for tr, pr in zip(due, preds, strict=True):
             tr.evidence.add(None if pr.label is None else str(pr.label),
                             None if pr.prediction is None else float(pr.prediction.prob))
