@@ -8,6 +8,7 @@ reading. Everything downstream sees float32 metres with NaN for no reading.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -110,11 +111,14 @@ def _read_png(path: Path, depth_scale: float = DEFAULT_DEPTH_SCALE) -> np.ndarra
 def _finish(depth_m: np.ndarray, source: str | Path | None) -> np.ndarray:
     depth_m = depth_m.astype(np.float32, copy=False)
     depth_m[depth_m == 0] = np.nan
-    if not np.isfinite(depth_m).any():
+    # the callers refused inf: the largest reading, NaN-skipping, is NaN only where there is
+    # none (one pass for np.isfinite(...).any() and np.nanmax's two)
+    top = float(np.fmax.reduce(depth_m, axis=None, initial=np.nan))
+    if math.isnan(top):
         raise InputError("depth frame has no valid reading (all zero)", source)
-    if np.nanmax(depth_m) > MAX_PLAUSIBLE_DEPTH_M:
+    if top > MAX_PLAUSIBLE_DEPTH_M:
         raise InputError(
-            f"depth values up to {np.nanmax(depth_m):.1f} m: expected metres in .npy and millimetres in PNG "
+            f"depth values up to {top:.1f} m: expected metres in .npy and millimetres in PNG "
             "(or give the PNG's units per metre as the depth scale, 5000 for TUM)",
             source,
         )
@@ -145,9 +149,12 @@ def load_depth(
         if not np.issubdtype(arr.dtype, np.number):
             raise InputError(f"depth array must be numeric, got dtype {arr.dtype}", source)
         out = arr.astype(np.float32, copy=True)
-        if np.isinf(out).any():
+        # the least and largest values, NaN-skipping: inf is one of them where there is any
+        lo = float(np.fmin.reduce(out, axis=None, initial=np.nan))  # NaN when there is none
+        hi = float(np.fmax.reduce(out, axis=None, initial=np.nan))
+        if math.isinf(lo) or math.isinf(hi):
             raise InputError("depth array holds inf values", source)
-        if (out < 0).any():
+        if lo < 0:
             raise InputError("depth array holds negative values", source)
         out = _finish(out, source)
     if camera is not None and out.shape != (camera.height, camera.width):
