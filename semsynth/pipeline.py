@@ -576,8 +576,8 @@ class Pipeline:
             "ground": {
                 "method": ground.method,
                 "found": bool(ground.found),
-                "pixels": int(ground.mask.sum()),
-                "hole_pixels": int(ground.hole_mask.sum()),
+                "pixels": int(np.count_nonzero(ground.mask)),
+                "hole_pixels": int(np.count_nonzero(ground.hole_mask)),
                 "plane": plane,
             },
             "device": {
@@ -682,7 +682,7 @@ def _add_stairwells(
     the bridged pass alone found one more and lost 960046, the fill alone changed nothing."""
     import cv2
 
-    if hole_mask is None or hole_mask.sum() < MIN_STAIRWELL_PX:
+    if hole_mask is None or np.count_nonzero(hole_mask) < MIN_STAIRWELL_PX:
         return segmentation, {}
     found: dict[int, Treads] = {}
     labels = segmentation.labels
@@ -753,7 +753,7 @@ def _add_stairwells(
             labels[win][pix] = nseg
             found[nseg] = treads
             if sizes is not None:
-                sizes.append(int((pix & np.isfinite(pts[..., 1])).sum()))
+                sizes.append(int(np.count_nonzero(pix & np.isfinite(pts[..., 1]))))
             nseg += 1
     if not found:
         return segmentation, {}
