@@ -25,6 +25,24 @@ def test_backproject_then_project_is_identity():
     assert np.allclose(uv[:, 0], u.ravel(), atol=1e-3) and np.allclose(uv[:, 1], v.ravel(), atol=1e-3)
 
 
+def test_backproject_is_the_float32_ray_products():
+    # the planes interleaved by cv2.merge: the same numbers as depth times the float32 ray
+    # slopes, written channel by channel; NaN stays NaN, a strided depth view is read too
+    cam = Camera.preset("kinect1")
+    rng = np.random.default_rng(3)
+    depth = rng.uniform(0.5, 4.0, (480, 640)).astype(np.float32)
+    depth[rng.random((480, 640)) < 0.1] = np.nan
+    u = (np.arange(640, dtype=np.float32) - np.float32(cam.cx)) / np.float32(cam.fx)
+    v = (np.arange(480, dtype=np.float32) - np.float32(cam.cy)) / np.float32(cam.fy)
+    want = np.empty((480, 640, 3), np.float32)
+    want[..., 0], want[..., 1], want[..., 2] = depth * u[None, :], depth * v[:, None], depth
+    got = cam.backproject(depth)
+    assert got.dtype == np.float32 and got.flags.c_contiguous
+    np.testing.assert_array_equal(got, want)
+    big = np.repeat(np.repeat(depth, 2, axis=0), 2, axis=1)
+    np.testing.assert_array_equal(cam.backproject(big[::2, ::2]), want)
+
+
 @settings(max_examples=40, deadline=None)
 @given(h=st.floats(0.3, 2.5), pitch=st.floats(-10, 60), roll=st.floats(-15, 15))
 def test_pose_round_trips_through_the_floor_plane(h, pitch, roll):

@@ -70,3 +70,29 @@ def test_npy_wrong_rank_and_corrupt(tmp_path):
     (tmp_path / "b.npy").write_bytes(b"\x93NUMPY garbage")
     with pytest.raises(InputError, match="not a readable"):
         load_depth(tmp_path / "b.npy")
+
+
+@pytest.mark.parametrize(
+    "value, match",
+    [(np.inf, "inf"), (-np.inf, "inf"), (-1.0, "negative"), (500.0, "metres")],
+)
+def test_bad_array_values_among_nan(value, match):
+    # the array checks read one NaN-skipping least and largest value: a bad value among
+    # missing readings (NaN) is still refused, with the same message
+    arr = np.full((48, 64), np.nan, np.float32)
+    arr[5, 5] = 2.0
+    arr[10, 10] = value
+    with pytest.raises(InputError, match=match):
+        load_depth(arr)
+
+
+@pytest.mark.parametrize("arr", [np.full((4, 4), np.nan), np.zeros((4, 4)), np.zeros((0, 4))])
+def test_array_without_reading(arr):
+    with pytest.raises(InputError, match="no valid reading"):
+        load_depth(arr)
+
+
+def test_array_zero_and_nan_are_no_reading():
+    arr = np.array([[0.0, np.nan, 1.5]])
+    out = load_depth(arr)
+    assert out.dtype == np.float32 and np.isnan(out[0, :2]).all() and out[0, 2] == np.float32(1.5)
