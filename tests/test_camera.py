@@ -43,6 +43,22 @@ def test_backproject_is_the_float32_ray_products():
     np.testing.assert_array_equal(cam.backproject(big[::2, ::2]), want)
 
 
+def test_to_ground_is_the_rotation_and_height_in_float32():
+    # one cv2.transform pass: the float64 rotation and shift to within float32 rounding,
+    # NaN kept, any (..., 3) shape, an empty cloud empty
+    pose = Pose(1.3, 17.0, -4.0)
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(-3, 4, (48, 64, 3)).astype(np.float32)
+    pts[rng.random((48, 64)) < 0.1] = np.nan
+    got = pose.to_ground(pts)
+    want = pts.astype(np.float64) @ pose.rotation().T + [0.0, 1.3, 0.0]
+    assert got.dtype == np.float32 and got.shape == pts.shape
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+    np.testing.assert_allclose(got, want, atol=2e-6)
+    np.testing.assert_array_equal(pose.to_ground(pts[3, 4]), got[3, 4])
+    assert pose.to_ground(np.zeros((0, 3))).shape == (0, 3)
+
+
 @settings(max_examples=40, deadline=None)
 @given(h=st.floats(0.3, 2.5), pitch=st.floats(-10, 60), roll=st.floats(-15, 15))
 def test_pose_round_trips_through_the_floor_plane(h, pitch, roll):

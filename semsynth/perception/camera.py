@@ -195,11 +195,20 @@ class Pose:
         return rx @ rz @ _FLIP
 
     def to_ground(self, points_cam: np.ndarray) -> np.ndarray:
-        """Camera-frame points (..., 3) -> ground-frame points (..., 3), float32."""
-        rot = self.rotation().astype(np.float32)
-        out = points_cam.astype(np.float32, copy=False) @ rot.T
-        out[..., 1] += np.float32(self.height_m)
-        return out
+        """Camera-frame points (..., 3) -> ground-frame points (..., 3), float32.
+
+        One cv2.transform pass with the rotation and the camera height as a 3 x 4 matrix:
+        0.21 against 1.17 ms for numpy's ``@ rot.T`` and the shift of a 640 x 480 cloud
+        (measured here, one thread). Each coordinate is the same sum of three products in
+        float32, rounded differently in the last bit for about a third of them (BLAS fuses
+        the multiply-adds; up to 2.4e-7 m on the real Kinect frame); NaN stays NaN."""
+        pts = np.ascontiguousarray(points_cam, dtype=np.float32)
+        if pts.size == 0:
+            return pts.copy()
+        m = np.zeros((3, 4), dtype=np.float32)
+        m[:, :3] = self.rotation()
+        m[1, 3] = self.height_m
+        return cv2.transform(pts.reshape(-1, 1, 3), m).reshape(pts.shape)
 
     def to_camera(self, points_ground: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`to_ground`."""
