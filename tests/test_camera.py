@@ -55,7 +55,8 @@ def test_to_ground_is_the_rotation_and_height_in_float32():
     assert got.dtype == np.float32 and got.shape == pts.shape
     np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
     np.testing.assert_allclose(got, want, atol=2e-6)
-    np.testing.assert_array_equal(pose.to_ground(pts[3, 4]), got[3, 4])
+    # (one point takes cv2's scalar path, a cloud its vector one: the same to float32 rounding)
+    np.testing.assert_allclose(pose.to_ground(pts[3, 4]), got[3, 4], atol=1e-6)
     assert pose.to_ground(np.zeros((0, 3))).shape == (0, 3)
 
 
