@@ -58,6 +58,31 @@ def test_a_chair_under_a_desk_keeps_its_own_segment():
     assert _segments_on(res, frame, 0) >= 1 and _segments_on(res, frame, 1) >= 1
 
 
+def test_a_trestle_tables_base_joins_its_top():
+    """Nested under a top (merge.NESTED): a trestle table's base, two posts and a stretcher
+    set well in under its top, is one piece too large to be a tiny part (0.13 m^2, over
+    SMALL_AREA_M2) and too small to be like-sized; wholly under the level top, it joins."""
+    w, d, h = 1.8, 1.0, 0.74
+    top = prim.box_between((-w / 2, h - 0.04, 2.4 - d / 2), (w / 2, h, 2.4 + d / 2))
+    posts = [prim.box_between((sx * 0.5 - 0.025, 0.0, 2.375), (sx * 0.5 + 0.025, h - 0.04, 2.425)) for sx in (-1, 1)]
+    stretcher = prim.box_between((-0.5, 0.10, 2.38), (0.5, 0.15, 2.42))
+    table = trimesh.util.concatenate([top, *posts, stretcher])
+    frame, apart = _run([table], merge=False)
+    frame, whole = _run([table])
+    assert _segments_on(apart, frame, 0) == 2  # the top and its base
+    assert _segments_on(whole, frame, 0) == 1
+
+
+def test_a_stool_wholly_under_a_top_keeps_its_own_segment():
+    """Nested under a top but with a level surface of its own (its seat: merge.LEVEL_SHARE),
+    a stool pushed under a desk's top is an object, not what holds the top up."""
+    desk = prim.box_between((-0.8, 0.72, 2.2), (0.8, 0.76, 3.0))
+    seat = prim.box_between((-0.22, 0.42, 2.3), (0.22, 0.46, 2.74))  # all of it under the top
+    post = prim.box_between((-0.03, 0.0, 2.49), (0.03, 0.42, 2.55))
+    frame, res = _run([desk, trimesh.util.concatenate([seat, post])])
+    assert _segments_on(res, frame, 0) == 1 and _segments_on(res, frame, 1) == 1
+
+
 def test_floor_remnants_are_not_objects():
     mat = prim.box_between((-0.5, 0.0, 2.0), (0.5, 0.03, 2.6))  # 3 cm: a rug, floor to the finger
     box = prim.box_between((0.6, 0.0, 2.2), (1.0, 0.5, 2.6))

@@ -9,6 +9,10 @@ one thing: their footprints overlap, or touch. :func:`merge_pieces` joins them:
   and whose height range lies above or below it, or within it, is part of it when it is
   tiny (legs under a top) or of like footprint (a shelf unit's upper half over its lower
   half, a seat over its base) - not a chair's seat under a desk's top;
+* **under a top**: a piece whose footprint lies nested in another's (``NESTED``), wholly
+  below it, with a level part of the other over it, is what holds that top up - a table's
+  legs and rails, whatever their piece's size - unless it has a level surface of its own
+  (``LEVEL_SHARE``: a chair's seat, a stool pushed under a desk);
 * **touching**: a small upright piece (footprint under ``SMALL_AREA_M2``, taller than it is
   wide) whose footprint comes within ``TOUCH_M`` of a larger one is part of it (a toilet's
   tank behind its bowl, a leg, an armrest);
@@ -57,6 +61,20 @@ SMALL_AREA_M2 = 0.07
 # realsense_aims) is a chair under a desk. 0.3 is assumed, between those and the 0.8-1.0 of
 # the rendered rooms' split pieces.
 LIKE_SIZED = 0.3
+# A piece whose footprint lies this much inside a top's, wholly below it, with a level part of
+# the top over it, is what stands under that top (a table's legs, whatever their piece's
+# size: two or four legs and a rail make a piece of 0.1-0.34 m^2, over SMALL_AREA_M2).
+# Measured on design rooms 940000-980000 (60 each): the split pieces under table tops lie
+# 0.96-1.00 inside them; a chair's seat under a desk (test_merge) lies half under it.
+NESTED = 0.9
+# ... unless the piece has a level surface of its own: at least LEVEL_SHARE of its points
+# within LEVEL_BAND_M under its height (the 90th percentile; 5 cm is TOUCH_M, two Kinect v1
+# sigmas at 4.2 m). Legs stand upright, their points spread over their height: 0.15-0.30 of
+# them in that band (one piece 0.55) on design rooms 940000-980000; a chair's seat under the
+# table on 7scenes_redkitchen holds 1.0, a swivel chair's base under the desk on tum_open3d
+# 0.78. Half is assumed: most of the piece in one level band is a surface.
+LEVEL_BAND_M = 0.05
+LEVEL_SHARE = 0.5
 # Vertical ranges within this count as stacked (one above the other), not side by side.
 STACK_SLACK_M = 0.05
 # A tiny piece is part of a larger one only with evidence, not for being near it: it stands
@@ -326,11 +344,32 @@ def _part_of(a: SegmentFeatures, b: SegmentFeatures, memo: _Memo | None = None) 
     # piece (a shelf unit's or wardrobe's front that the image cut in two; see SAME_FACE_M)
     if abs(float(median(memo.get("range", a)[over])) - float(median(memo.get("range", b)))) <= SAME_FACE_M:
         return True
+    return _level_over(y, b)
+
+
+def _level_over(y: np.ndarray, b: SegmentFeatures) -> bool:
+    """The heights ``y`` of the other's points in ``b``'s top-view cells make a level part
+    over ``b`` (a top): those above it spread over at most TOP_SPREAD_M (10th-90th)."""
     y = y[y > b.height_m - STACK_SLACK_M]
     if len(y) == 0:
         return False
     lo, hi = percentile(y, [10, 90])
     return bool(hi - lo <= TOP_SPREAD_M)
+
+
+def _under_top(a: SegmentFeatures, b: SegmentFeatures, ov: float, memo: _Memo) -> bool:
+    """``b`` lies nested under a top ``a``: its footprint at least NESTED inside ``a``'s
+    (``ov``, of ``b``'s area), ``b`` wholly below ``a`` and a level part of ``a`` over it
+    (a table's top over the piece its legs make, whatever that piece's size)."""
+    if ov < NESTED or b.height_m > a.min_y_m + STACK_SLACK_M:
+        return False
+    # a level surface of its own (a seat, a stool's top, a swivel chair's base): an object
+    # under the top, not what holds it up (see LEVEL_SHARE)
+    y = np.asarray(b.points)[:, 1]
+    if len(y) == 0 or float(np.mean(y >= b.height_m - LEVEL_BAND_M)) >= LEVEL_SHARE:
+        return False
+    over = _in_keys(memo.get("cells", a), memo.get("unique", b))
+    return bool(over.any()) and _level_over(np.asarray(a.points)[over, 1], b)
 
 
 def _beyond(a: SegmentFeatures, b: SegmentFeatures) -> bool:
@@ -444,6 +483,11 @@ def merge_pieces(
             tiny = areas[b.id] < SMALL_AREA_M2 and (b.height_m - b.min_y_m) >= np.sqrt(areas[b.id])
             like = small >= LIKE_SIZED * large
             join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b, memo)))
+            if not join and ov >= NESTED:
+                # the smaller footprint nested under a top: of either piece (the legs of a
+                # table seen from the front can hold more pixels than its top)
+                up, low = (a, b) if areas[b.id] <= areas[a.id] else (b, a)
+                join = _under_top(up, low, ov, memo)
             dist = gap_of[(i, j)] if not join and tiny else None  # _distance, made for every pair at once
             gap = 0.0 if join else (dist if dist is not None else np.inf)
             if not join and gap <= TOUCH_M and not _part_of(a, b, memo):
