@@ -236,3 +236,41 @@ def test_a_realsense_flight_in_pieces_is_drawn_whole():
             assert len(on) >= 3
         else:
             assert len(on) == pieces and on[0]["label"] == "stairs_up"
+
+
+def _pieces(*clouds: np.ndarray):
+    """A Segmentation and features of point clouds (N_k, 3), one segment each, in order
+    (the largest first, as segment() numbers them): one row of pixels per cloud."""
+    from semsynth.perception.features import compute_features
+    from semsynth.perception.segment import Segmentation
+
+    w = max(len(c) for c in clouds)
+    pts = np.full((len(clouds), w, 3), np.nan, dtype=np.float32)
+    labels = np.full((len(clouds), w), -1, dtype=np.int32)
+    for k, c in enumerate(clouds):
+        pts[k, : len(c)] = c
+        labels[k, : len(c)] = k
+    seg = Segmentation(labels, "test", len(clouds), np.array([len(c) for c in clouds]))
+    return seg, compute_features(pts, seg)
+
+
+def _box_cloud(lo, hi, step=0.02) -> np.ndarray:
+    """Points on a box's front face (the camera's side, least z) and top."""
+    xs = np.arange(lo[0], hi[0] + 1e-9, step)
+    front = np.array([(x, y, lo[2]) for x in xs for y in np.arange(lo[1], hi[1] + 1e-9, step)])
+    top = np.array([(x, hi[1], z) for x in xs for z in np.arange(lo[2], hi[2] + 1e-9, step)])
+    return np.concatenate([front, top]).astype(np.float32)
+
+
+def test_a_flat_board_on_a_cabinets_top_joins_it_and_one_half_off_does_not():
+    """On a top (merge._on_top): a flat piece (not a tiny upright part) lying within another's
+    footprint on its top, a bookshelf's crown board seen apart from its body, joins it; the
+    same board lying half beyond the body is no part of it."""
+    from semsynth.perception.merge import merge_pieces
+
+    body = _box_cloud((-0.4, 0.0, 2.0), (0.4, 1.2, 2.4))
+    for x0, joins in ((-0.15, True), (0.25, False)):
+        board = _box_cloud((x0, 1.22, 2.05), (x0 + 0.3, 1.25, 2.25))
+        seg, feats = _pieces(body, board)
+        res = merge_pieces(seg, feats)
+        assert (res is not None and res.merged == 1) is joins

@@ -12,7 +12,8 @@ one thing: their footprints overlap, or touch. :func:`merge_pieces` joins them:
 * **under a top**: a piece whose footprint lies nested in another's (``NESTED``), wholly
   below it, with a level part of the other over it, is what holds that top up - a table's
   legs and rails, whatever their piece's size - unless it has a level surface of its own
-  (``LEVEL_SHARE``: a chair's seat, a stool pushed under a desk);
+  (``LEVEL_SHARE``: a chair's seat, a stool pushed under a desk); a piece nested in another's
+  footprint and standing on it (a bookshelf's top board) is part of it too;
 * **touching**: a small upright piece (footprint under ``SMALL_AREA_M2``, taller than it is
   wide) whose footprint comes within ``TOUCH_M`` of a larger one is part of it (a toilet's
   tank behind its bowl, a leg, an armrest);
@@ -359,9 +360,11 @@ def _level_over(y: np.ndarray, b: SegmentFeatures) -> bool:
 
 def _under_top(a: SegmentFeatures, b: SegmentFeatures, ov: float, memo: _Memo) -> bool:
     """``b`` lies nested under a top ``a``: its footprint at least NESTED inside ``a``'s
-    (``ov``, of ``b``'s area), ``b`` wholly below ``a`` and a level part of ``a`` over it
-    (a table's top over the piece its legs make, whatever that piece's size)."""
-    if ov < NESTED or b.height_m > a.min_y_m + STACK_SLACK_M:
+    (``ov``, of ``b``'s area), the points of ``a`` over it all above it (the nearest 5 %,
+    as CONTINUOUS_M reads them: ``a`` may hold legs elsewhere, not beside ``b``) and a
+    level part of ``a`` over it (a table's top over the piece its legs make, whatever that
+    piece's size), and ``b`` has no level surface of its own (LEVEL_SHARE)."""
+    if ov < NESTED:
         return False
     # a level surface of its own (a seat, a stool's top, a swivel chair's base): an object
     # under the top, not what holds it up (see LEVEL_SHARE)
@@ -369,7 +372,19 @@ def _under_top(a: SegmentFeatures, b: SegmentFeatures, ov: float, memo: _Memo) -
     if len(y) == 0 or float(np.mean(y >= b.height_m - LEVEL_BAND_M)) >= LEVEL_SHARE:
         return False
     over = _in_keys(memo.get("cells", a), memo.get("unique", b))
-    return bool(over.any()) and _level_over(np.asarray(a.points)[over, 1], b)
+    if not over.any():
+        return False
+    ya = np.asarray(a.points)[over, 1]
+    if float(percentile(ya, 5)) < b.height_m - STACK_SLACK_M:
+        return False  # a runs down beside b (a chair's back behind a table's edge)
+    return _level_over(ya, b)
+
+
+def _on_top(a: SegmentFeatures, b: SegmentFeatures, ov: float) -> bool:
+    """``b`` lies on ``a`` within its footprint (NESTED): a bookshelf's top board above its
+    body's 90th-percentile height, flat, so not a tiny upright part; a like-sized piece on
+    top joins as stacked already."""
+    return ov >= NESTED and b.min_y_m >= a.height_m - STACK_SLACK_M
 
 
 def _beyond(a: SegmentFeatures, b: SegmentFeatures) -> bool:
@@ -484,10 +499,11 @@ def merge_pieces(
             like = small >= LIKE_SIZED * large
             join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b, memo)))
             if not join and ov >= NESTED:
-                # the smaller footprint nested under a top: of either piece (the legs of a
-                # table seen from the front can hold more pixels than its top)
-                up, low = (a, b) if areas[b.id] <= areas[a.id] else (b, a)
-                join = _under_top(up, low, ov, memo)
+                # the smaller footprint nested in the larger, under its top or on it: of
+                # either piece (the legs of a table seen from the front can hold more
+                # pixels than its top)
+                outer, inner = (a, b) if areas[b.id] <= areas[a.id] else (b, a)
+                join = _under_top(outer, inner, ov, memo) or _on_top(outer, inner, ov)
             dist = gap_of[(i, j)] if not join and tiny else None  # _distance, made for every pair at once
             gap = 0.0 if join else (dist if dist is not None else np.inf)
             if not join and gap <= TOUCH_M and not _part_of(a, b, memo):
