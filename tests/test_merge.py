@@ -274,3 +274,19 @@ def test_a_flat_board_on_a_cabinets_top_joins_it_and_one_half_off_does_not():
         seg, feats = _pieces(body, board)
         res = merge_pieces(seg, feats)
         assert (res is not None and res.merged == 1) is joins
+
+
+def test_a_hutch_touching_a_dressers_top_joins_it_and_a_box_beside_it_does_not():
+    """Like-sized pieces that touch in top view join when one stands on the other (merge.
+    _stands_on: a hutch on a dresser, its hull mostly behind the dresser's, under
+    MIN_OVERLAP); a like-sized box touching the dresser's side on the floor is an object of
+    its own."""
+    from semsynth.perception.merge import merge_pieces
+
+    dresser = _box_cloud((-0.5, 0.0, 2.0), (0.5, 0.9, 2.45))
+    hutch = _box_cloud((-0.45, 0.92, 2.44), (0.45, 1.6, 2.64))
+    box = _box_cloud((0.52, 0.0, 2.0), (1.0, 0.8, 2.45))
+    for other, joins in ((hutch, True), (box, False)):
+        seg, feats = _pieces(dresser, other)
+        res = merge_pieces(seg, feats)
+        assert (res is not None and res.merged == 1) is joins

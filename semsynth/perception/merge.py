@@ -14,6 +14,9 @@ one thing: their footprints overlap, or touch. :func:`merge_pieces` joins them:
   legs and rails, whatever their piece's size - unless it has a level surface of its own
   (``LEVEL_SHARE``: a chair's seat, a stool pushed under a desk); a piece nested in another's
   footprint and standing on it (a bookshelf's top board) is part of it too;
+* **one on the other**: like-sized pieces whose footprints touch (within ``TOUCH_M``), one
+  standing on the other (a hutch on a dresser, its hull mostly behind the dresser's): two
+  objects side by side on the floor stand on neither;
 * **touching**: a small upright piece (footprint under ``SMALL_AREA_M2``, taller than it is
   wide) whose footprint comes within ``TOUCH_M`` of a larger one is part of it (a toilet's
   tank behind its bowl, a leg, an armrest);
@@ -278,6 +281,19 @@ def _stacked(a: SegmentFeatures, b: SegmentFeatures) -> bool:
     return apart or within
 
 
+def _like(area_a: float, area_b: float) -> bool:
+    """Footprints of like size: the smaller at least LIKE_SIZED of the larger."""
+    small, large = sorted((area_a, area_b))
+    return small >= LIKE_SIZED * large
+
+
+def _stands_on(a: SegmentFeatures, b: SegmentFeatures) -> bool:
+    """One of the two starts where the other ends (its foot at the other's height, within
+    STACK_SLACK_M): stacked one on the other, not side by side on the floor."""
+    lo, hi = (a, b) if a.height_m <= b.height_m else (b, a)
+    return hi.min_y_m >= lo.height_m - STACK_SLACK_M
+
+
 def _cells(f: SegmentFeatures) -> np.ndarray:
     """Top-view cell keys (int64) of a segment's points."""
     pts = np.asarray(f.points)
@@ -477,7 +493,8 @@ def merge_pieces(
     # Kinect frame's 48), each pair's numbers its own (_pair_distances), so the same
     tiny_of = [areas[s.id] < SMALL_AREA_M2 and (s.height_m - s.min_y_m) >= np.sqrt(areas[s.id]) for s in live]
     lifted = [s.min_y_m >= LIFT_M for s in live]
-    read = [(i, j) for i, j in near if tiny_of[j] or lifted[i] or lifted[j]]
+    read = [(i, j) for i, j in near if tiny_of[j] or lifted[i] or lifted[j]
+            or (_like(areas[live[i].id], areas[live[j].id]) and _stands_on(live[i], live[j]))]
     # the hulls of those pairs made once each (_Poly), numbered in the order first met
     at: dict[int, int] = {}
     for ij in read:
@@ -496,7 +513,7 @@ def merge_pieces(
             # a tiny upright piece (taller than it is wide: a leg, a post, a tank) is a part;
             # a tiny flat one is a fragment of anything (a seat seen past a table's edge)
             tiny = areas[b.id] < SMALL_AREA_M2 and (b.height_m - b.min_y_m) >= np.sqrt(areas[b.id])
-            like = small >= LIKE_SIZED * large
+            like = _like(areas[a.id], areas[b.id])
             join = ov >= MIN_OVERLAP and _stacked(a, b) and (like or (tiny and _part_of(a, b, memo)))
             if not join and ov >= NESTED:
                 # the smaller footprint nested in the larger, under its top or on it: of
@@ -504,6 +521,10 @@ def merge_pieces(
                 # pixels than its top)
                 outer, inner = (a, b) if areas[b.id] <= areas[a.id] else (b, a)
                 join = _under_top(outer, inner, ov, memo) or _on_top(outer, inner, ov)
+            if not join and like and _stands_on(a, b) and gap_of.get((i, j), np.inf) <= TOUCH_M:
+                # like-sized, one on the other, touching in top view though their hulls
+                # overlap under MIN_OVERLAP: a hutch at the back of a dresser's top
+                join = True
             dist = gap_of[(i, j)] if not join and tiny else None  # _distance, made for every pair at once
             gap = 0.0 if join else (dist if dist is not None else np.inf)
             if not join and gap <= TOUCH_M and not _part_of(a, b, memo):
