@@ -289,9 +289,11 @@ def _like(area_a: float, area_b: float) -> bool:
 
 def _stands_on(a: SegmentFeatures, b: SegmentFeatures) -> bool:
     """One of the two starts where the other ends (its foot at the other's height, within
-    STACK_SLACK_M): stacked one on the other, not side by side on the floor."""
+    STACK_SLACK_M) and off the floor (LIFT_M): stacked one on the other, not side by side
+    on the floor, nor a chair over what a wrong floor plane left of the floor under it
+    (a given pose 5 cm too high on the real Kinect frame: test_pipeline)."""
     lo, hi = (a, b) if a.height_m <= b.height_m else (b, a)
-    return hi.min_y_m >= lo.height_m - STACK_SLACK_M
+    return hi.min_y_m >= max(lo.height_m - STACK_SLACK_M, LIFT_M)
 
 
 def _cells(f: SegmentFeatures) -> np.ndarray:
