@@ -288,8 +288,18 @@ def summarise(frames: list[FrameScore]) -> dict:
     for o in all_objs:
         if o.furniture and o.certain and o.outcome == "unlabelled":
             reasons[o.reason or ("not_found" if not o.found else "unknown")] += 1
+    # of those under the threshold, how many the network's best class had right: what a
+    # lower threshold could gain (and the rest what it would draw wrong)
+    total["below_threshold_best_right"] = sum(
+        o.furniture and o.certain and o.outcome == "unlabelled" and o.reason == "below_threshold"
+        and _best_right(o) for o in all_objs)
     return {"total": total, "per_frame": per_frame, "per_class": per_class, "unlabelled_why": dict(reasons),
             "objects": [asdict(o) | {"outcome": o.outcome} for o in all_objs]}
+
+
+def _best_right(o: ObjectScore) -> bool:
+    """The network's best class (raw_label, one "stairs" for both directions) is the object's."""
+    return o.raw_label == ("stairs" if o.cls in STAIRS else o.cls)
 
 
 def _f(v, digits=0) -> str:
@@ -335,7 +345,8 @@ def table(title: str, summary: dict, markdown: bool) -> str:
     if t["stairs_flights"]:
         lines.append(f"stairs flights labelled with their direction: {t['stairs_labelled_right']}/{t['stairs_flights']}")
     if summary["unlabelled_why"]:
-        lines.append("unlabelled furniture, why: " + ", ".join(f"{k} {v}" for k, v in sorted(summary["unlabelled_why"].items())))
+        lines.append("unlabelled furniture, why: " + ", ".join(f"{k} {v}" for k, v in sorted(summary["unlabelled_why"].items()))
+                     + f" (under the threshold with the best class right: {t['below_threshold_best_right']})")
     return "\n".join(lines) + "\n"
 
 
