@@ -468,3 +468,21 @@ def test_a_pit_in_a_corner_of_the_view_stays_a_pit():
     with np.errstate(invalid="ignore"):
         deep = fr.hole_mask & res.in_range & (fr.points_ground[..., 1] < -0.15)
     assert deep.sum() > 5000 and (res.hole_mask & deep).sum() >= 0.9 * deep.sum()
+
+
+def test_decide_height_is_the_plane_distance_in_float32():
+    # _decide's height (one cv2.transform pass): n . p + d to float32 rounding, NaN kept
+    from semsynth.perception.ground import DCGDParams, _decide
+
+    cam = Camera.preset("kinect1")
+    rng = np.random.default_rng(6)
+    depth = rng.uniform(0.8, 4.0, (cam.height, cam.width)).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    pts = cam.backproject(depth)
+    plane = Pose(1.2, 15.0, -3.0).floor_plane_cam()
+    height, ground, hole = _decide(pts, depth, None, plane, DCGDParams())
+    want = pts.astype(np.float64) @ plane[:3] + plane[3]
+    assert height.dtype == np.float32 and height.shape == depth.shape
+    np.testing.assert_array_equal(np.isnan(height), np.isnan(want))
+    np.testing.assert_allclose(height, want, atol=2e-6)
+    assert not (ground & hole).any() and not ground[np.isnan(depth)].any()

@@ -233,3 +233,28 @@ def test_wall_mask_is_the_plain_one(real_depth_path):
             np.testing.assert_array_equal(got, _plain_wall_mask(pts, occ, floor=floor))
             walls += int(got.sum())
     assert walls > 0  # the frames hold walls: the lines' pass was compared, not only empty masks
+
+
+def test_the_wall_band_is_the_line_distance_of_every_pixel():
+    # the band (one cv2.transform pass a line) is |x n0 + z n1 - c| <= WALL_BAND_M on every
+    # occupied pixel at any height: a wall at z = 3 m (its high pixels on the line), low
+    # pixels in front of and behind it at known distances
+    from semsynth.perception import walls
+
+    rng = np.random.default_rng(4)
+    h, w = 60, 80
+    pts = np.empty((h, w, 3), np.float32)
+    pts[..., 0] = rng.uniform(-2, 2, (h, w))
+    pts[..., 1] = rng.uniform(1.6, 2.4, (h, w))
+    pts[..., 2] = 3.0
+    low = rng.random((h, w)) < 0.3
+    off = rng.choice([-0.1, -0.04, 0.0, 0.04], size=(h, w)).astype(np.float32)
+    pts[low, 1] = 0.5
+    pts[low, 2] = 3.0 + off[low]
+    pts[rng.random((h, w)) < 0.05] = np.nan
+    occ = np.isfinite(pts[..., 1])
+    mask = wall_mask(pts, occ)
+    near = occ & low & (np.abs(off) < walls.WALL_BAND_M)
+    assert near.any() and mask[near].all()
+    assert not mask[occ & low & (np.abs(off) > walls.WALL_BAND_M)].any()
+    assert mask[occ & ~low].all() and not mask[~occ].any()

@@ -55,6 +55,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from semsynth.errors import InputError
@@ -503,17 +504,19 @@ def _decide(points: np.ndarray, z: np.ndarray, in_range: np.ndarray | None, plan
     The axial noise sigma(z) = c z^2 moves a point along its ray; its height changes by
     sigma(z) |n . r| with r = p / z, and |n . r| = (d - height) / z ~ d / z near the
     plane. So the height noise of a floor pixel is c z d (small at grazing angles) and
-    the band is |h| < tol + s z with s = noise_k c d. (cv2.transform + cv2.inRange do the
-    same in 3-4 ms here, these numpy passes in ~1.3 ms.)
+    the band is |h| < tol + s z with s = noise_k c d. (cv2.transform + cv2.inRange for the
+    whole decision took 3-4 ms here, these numpy passes ~1.3 ms; only the height is cv2's.)
 
     ``floor_sigma_m``: the height noise measured on this frame's floor (see
     measured_noise_k); the band is at least measured_noise_k times it, so a sensor noisier
     than the Kinect v1 model (time of flight on a dark carpet, stereo at range) does not
     leave its floor as a carpet of small "objects" that link everything standing on it.
     """
-    n = plane[:3].astype(np.float32)
-    height = (points.reshape(-1, 3) @ n).reshape(points.shape[:2])
-    height += np.float32(plane[3])
+    # n . p + d in one cv2.transform pass (a 1 x 4 matrix): 0.13 against 0.30 ms for
+    # numpy's product and shift on a VGA cloud (measured here, one thread); float32 either
+    # way, rounded differently in the last bit where the two fuse multiply-adds differently
+    m = np.asarray(plane, dtype=np.float32).reshape(1, 4)
+    height = cv2.transform(np.ascontiguousarray(points, dtype=np.float32), m).reshape(points.shape[:2])
     return _masks(height, z, in_range, plane, p, floor_sigma_m)
 
 

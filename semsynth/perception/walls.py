@@ -19,6 +19,7 @@ also counts only when at most ``MAX_FLOOR_BEYOND`` of the floor's points lie beh
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from semsynth.perception.quantile import percentile
@@ -133,20 +134,14 @@ def wall_mask(points_g: np.ndarray, occupied: np.ndarray, seed: int = 0,
         kept.append((n, c))
     if not kept:
         return mask
-    # x and z: for one line the strided channels are read once each; for more, contiguous
-    # copies (a strided pass ~5 x slower than a contiguous one; a copy is one strided pass)
-    x, z = points_g[..., 0], points_g[..., 2]
-    if len(kept) > 1:
-        x, z = np.ascontiguousarray(x), np.ascontiguousarray(z)
-    d = np.empty(occupied.shape, dtype=np.float32)  # one buffer for every line's distances
-    t = np.empty_like(d)
+    # x n0 + z n1 - c for every pixel in one cv2.transform pass over the interleaved cloud
+    # (a 1 x 4 matrix) instead of numpy's five over the strided channels: wall_mask 2.41 ->
+    # 2.20 ms on the real Kinect frame (one line; measured here, one thread, the same mask);
+    # float32 either way, rounded differently in the last bit where cv2 fuses multiply-adds
+    cloud = np.ascontiguousarray(points_g, dtype=np.float32)
     for n, c in kept:
-        with np.errstate(invalid="ignore"):
-            # |x n0 + z n1 - c| <= WALL_BAND_M, the same float32 operations in place
-            np.multiply(x, np.float32(n[0]), out=d)
-            np.multiply(z, np.float32(n[1]), out=t)
-            d += t
-            d -= np.float32(c)
+        d = cv2.transform(cloud, np.array([[n[0], 0.0, n[1], -c]], dtype=np.float32))
+        with np.errstate(invalid="ignore"):  # NaN where no reading: never on the wall
             np.abs(d, out=d)
             mask |= d <= np.float32(WALL_BAND_M)
     mask &= occupied
