@@ -486,3 +486,46 @@ def test_decide_height_is_the_plane_distance_in_float32():
     np.testing.assert_array_equal(np.isnan(height), np.isnan(want))
     np.testing.assert_allclose(height, want, atol=2e-6)
     assert not (ground & hole).any() and not ground[np.isnan(depth)].any()
+
+
+def test_hypothesis_scores_are_the_plain_ones():
+    # _scores' (hypotheses, points) matrix gives the scores of the (points, hypotheses) one
+    # as first written, bit for bit: random clouds and planes, and a rendered room's floor
+    p = ground.DCGDParams()
+    gen = np.random.default_rng(5)
+    scene = make_scene(seed=2, kind="room")
+    fr = render(scene, CAM, scene.pose, noise=True, seed=2)
+    room = CAM.backproject(fr.depth)[::2, ::2].reshape(-1, 3)
+    room = room[np.isfinite(room[:, 2])]
+    room = room[:: len(room) // 2000].astype(np.float64)  # spread over the whole view
+    clouds = [room] + [gen.uniform(-3, 3, (int(gen.integers(3, 3000)), 3)) for _ in range(5)]
+    floor = scene.pose.floor_plane_cam()
+    best = []
+    for pts in clouds:
+        normals = gen.standard_normal((64, 3))
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        ds = gen.uniform(-2, 2, 64)
+        normals[0], ds[0] = floor[:3], floor[3]  # the true floor among the hypotheses
+        signed = pts @ normals.T + ds[None, :]
+        want = ((np.abs(signed) < p.ransac_threshold_m).sum(axis=0)
+                - p.below_weight * (signed < -p.below_m).sum(axis=0))
+        got = ground._scores(pts, normals, ds, p.ransac_threshold_m, p)
+        np.testing.assert_array_equal(got, want)
+        best.append(int(np.argmax(got)))
+    assert best[0] == 0  # the room's floor wins there: not only empty counts compared
+
+
+def test_rise_test_reads_the_depth_image_as_the_points_z_channel():
+    # _drop_vertical gathers a contiguous depth image flat and a strided z channel 2-D:
+    # the same floor pixels un-marked either way
+    scene = make_scene(seed=4, kind="room")
+    fr = render(scene, CAM, scene.pose, noise=True, seed=4)
+    pts = CAM.backproject(fr.depth)
+    p = ground.DCGDParams()
+    plane = scene.pose.floor_plane_cam()
+    height, mask, _ = ground._decide(pts, fr.depth, None, plane, p)
+    a, b = mask.copy(), mask.copy()
+    ground._drop_vertical(a, height, np.ascontiguousarray(fr.depth), float(plane[3]), CAM.fy, p)
+    ground._drop_vertical(b, height, pts[..., 2], float(plane[3]), CAM.fy, p)
+    np.testing.assert_array_equal(a, b)
+    assert 0 < np.count_nonzero(a) < np.count_nonzero(mask)  # some pixels were un-marked
