@@ -529,3 +529,27 @@ def test_rise_test_reads_the_depth_image_as_the_points_z_channel():
     ground._drop_vertical(b, height, pts[..., 2], float(plane[3]), CAM.fy, p)
     np.testing.assert_array_equal(a, b)
     assert 0 < np.count_nonzero(a) < np.count_nonzero(mask)  # some pixels were un-marked
+
+
+def test_dcgd_on_the_planes_is_dcgd_on_the_gathered_points():
+    # _dcgd_index over the whole grid's y and z planes (invalid pixels keyed apart) keeps
+    # the candidates the gather of the valid points keeps, in the same order: rendered
+    # rooms, stairs down, the range's own mask and random holes in it; and _sub_cloud's
+    # planes are the decimated cloud's channels
+    p = ground.DCGDParams()
+    gen = np.random.default_rng(9)
+    kept = 0
+    for seed, kind in ((1, "room"), (2, "stairs_down"), (3, "furniture")):
+        scene = make_scene(seed=seed, kind=kind)
+        depth = render(scene, CAM, scene.pose, noise=True, seed=seed).depth
+        sub, y, z = ground._sub_cloud(depth, CAM, 2)
+        np.testing.assert_array_equal(sub, CAM.backproject(depth)[::2, ::2])
+        np.testing.assert_array_equal(y, sub[..., 1])
+        np.testing.assert_array_equal(z, sub[..., 2])
+        valid = ground._in_range(depth, p)[::2, ::2]
+        for mask in (valid, valid & (gen.random(valid.shape) < 0.7), np.zeros_like(valid)):
+            want = ground._dcgd_index(sub, mask, p)
+            got = ground._dcgd_index(sub, mask, p, planes=(y, z))
+            np.testing.assert_array_equal(got, want)
+            kept += want.size
+    assert kept > 1000  # candidates were compared, not only empty sets

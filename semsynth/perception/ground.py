@@ -443,23 +443,48 @@ def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.
     return out
 
 
-def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndarray:
-    """Flat indices (into an (h, w) grid, contiguous points) of the DCGD candidates."""
+def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams,
+                planes: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Flat indices (into an (h, w) grid, contiguous points) of the DCGD candidates.
+
+    ``planes``: the points' y and z as contiguous (h, w) planes, when the caller has them
+    (detect_ground from the depth image): step 2 then runs over the whole grid, the
+    invalid pixels keyed to a cell of their own, instead of on a gather of the valid ones:
+    the same winners, 0.63 against 0.94 ms for that part on the real Kinect frame's grid
+    (79 % of it valid; measured here, one thread)."""
     h, w = valid.shape
-    flat = np.flatnonzero(valid)
-    if flat.size == 0:
-        return flat
-    pts = np.take(points.reshape(-1, 3), flat, axis=0)
-    cols = flat - flat // w * w  # flat % w: numpy's int64 % took 3 x a floor division here
-    y, z = pts[:, 1], pts[:, 2]
     n_cuts = int(math.floor((p.z_max_m - p.z_min_m) / p.dz_m)) + 1
-    cut = np.clip(((z - p.z_min_m) / p.dz_m).astype(np.int64), 0, n_cuts - 1)
-    key = cut * w + cols
-    # step 2: per (cut, column) the lowest pixel = the largest camera y
-    best = np.full(n_cuts * w, -np.inf, dtype=np.float32)
-    np.maximum.at(best, key, y)
-    winner = y >= best[key]
-    keys_w = key[winner]
+    if planes is None:
+        flat = np.flatnonzero(valid)
+        if flat.size == 0:
+            return flat
+        pts = np.take(points.reshape(-1, 3), flat, axis=0)
+        cols = flat - flat // w * w  # flat % w: numpy's int64 % took 3 x a floor division here
+        y, z = pts[:, 1], pts[:, 2]
+        cut = np.clip(((z - p.z_min_m) / p.dz_m).astype(np.int64), 0, n_cuts - 1)
+        key = cut * w + cols
+        # step 2: per (cut, column) the lowest pixel = the largest camera y
+        best = np.full(n_cuts * w, -np.inf, dtype=np.float32)
+        np.maximum.at(best, key, y)
+        winner = y >= best[key]
+        keys_w = key[winner]
+        flat = flat[winner]
+    else:
+        y, z = (np.ascontiguousarray(a).ravel() for a in planes)
+        with np.errstate(invalid="ignore"):  # NaN where there is no reading: never valid
+            cut = ((z - p.z_min_m) / p.dz_m).astype(np.int64)
+            np.clip(cut, 0, n_cuts - 1, out=cut)
+            key = (cut.reshape(h, w) * w + np.arange(w)).ravel()
+            key[~valid.ravel()] = n_cuts * w  # the invalid pixels' own cell, dropped below
+            # step 2: per (cut, column) the lowest pixel = the largest camera y
+            best = np.full(n_cuts * w + 1, -np.inf, dtype=np.float32)
+            np.maximum.at(best, key, y)
+            best[-1] = np.inf  # no pixel wins the invalid pixels' cell
+            flat = np.flatnonzero(y >= best[key])
+            best = best[:-1]
+        if flat.size == 0:
+            return flat
+        keys_w = key[flat]
     # one value per occupied (cut, column), in row-major (cut, column) order
     cell = np.flatnonzero(np.isfinite(best))
     if cell.size == 0:
@@ -506,7 +531,7 @@ def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.ndar
         alive[ids[convex]] = False
     keep_cell = np.zeros(n_cuts * w, dtype=bool)
     keep_cell[cell[alive[sub]]] = True
-    return flat[winner][keep_cell[keys_w]]
+    return flat[keep_cell[keys_w]]
 
 
 def _decide(points: np.ndarray, z: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams,
@@ -738,15 +763,18 @@ def detect_ground(
     if not in_range.any():
         return none_found(f"no depth reading within {params.z_min_m}-{params.z_max_m} m")
     s = max(1, int(params.step))
+    planes = None
     if depth is None:
         sub_pts = np.ascontiguousarray(pts[::s, ::s])  # gathers from a strided view are slow
     else:
-        sub_pts = _sub_points(z, camera, s)
+        sub_pts, *planes = _sub_cloud(z, camera, s)
     sub_valid = in_range[::s, ::s]
     if method == "dcgd":
         r = max(1, int(params.row_step))
         grid = np.ascontiguousarray(sub_pts[::r]) if r > 1 else sub_pts
-        idx = _dcgd_index(grid, sub_valid[::r], params)
+        if planes is not None and r > 1:
+            planes = [a[::r] for a in planes]
+        idx = _dcgd_index(grid, sub_valid[::r], params, planes=planes)
         cand_pts = np.take(grid.reshape(-1, 3), idx, axis=0)
         if len(cand_pts) < 3:
             return none_found("DCGD kept no floor candidates")
@@ -801,13 +829,16 @@ def _rays(camera: Camera, step: int = 1) -> tuple[np.ndarray, np.ndarray]:
 def _sub_points(depth: np.ndarray, camera: Camera, step: int) -> np.ndarray:
     """``camera.backproject(depth)[::step, ::step]``, the same numbers (the same float32
     ray slopes times the same depths), from the decimated depth alone."""
-    sub_d = np.ascontiguousarray(depth[::step, ::step])
+    return _sub_cloud(depth, camera, step)[0]
+
+
+def _sub_cloud(depth: np.ndarray, camera: Camera, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_sub_points` and its y and z as contiguous planes (for :func:`_dcgd_index`);
+    the planes interleaved by one cv2.merge (as Camera.backproject)."""
+    sub_d = np.ascontiguousarray(depth[::step, ::step], dtype=np.float32)
     su, sv = _rays(camera, step)
-    sub_pts = np.empty(sub_d.shape + (3,), dtype=np.float32)
-    np.multiply(sub_d, su, out=sub_pts[..., 0])
-    np.multiply(sub_d, sv, out=sub_pts[..., 1])
-    sub_pts[..., 2] = sub_d
-    return sub_pts
+    sub_y = sub_d * sv
+    return cv2.merge([sub_d * su, sub_y, sub_d]), sub_y, sub_d
 
 
 def track_ground(depth: np.ndarray, camera: Camera, prior_plane: np.ndarray,
