@@ -269,3 +269,19 @@ def test_edge_pixels_are_the_plain_per_pixel_ones():
     np.testing.assert_array_equal(rows, rr[far])
     np.testing.assert_array_equal(cols, cc[far])
     np.testing.assert_array_equal(gone, want_gone[want_gone >= 0])
+
+
+def test_squared_lengths_are_einsums():
+    # _sq_norm sums x^2, y^2 and z^2 in einsum's order: the same float32 numbers, NaN kept,
+    # on random vectors of every scale and on a rendered room's block means
+    from semsynth.perception.segment import _sq_norm
+
+    gen = np.random.default_rng(12)
+    v = (gen.standard_normal((200, 300, 3)) * 10.0 ** gen.uniform(-3, 2, (200, 300, 1))).astype(np.float32)
+    v[gen.random((200, 300)) < 0.1] = np.nan
+    scene = make_scene(seed=5, kind="furniture")
+    pts = Camera.preset("kinect1").backproject(render(scene, Camera.preset("kinect1"), scene.pose, seed=5).depth)
+    rep = pts[::4, ::4]
+    for d in (v, v[:, 1:] - v[:, :-1], rep[1:] - rep[:-1], rep[0]):
+        want = np.einsum("ijk,ijk->ij" if d.ndim == 3 else "ij,ij->i", d, d)  # as _fast_blocks had it
+        np.testing.assert_array_equal(_sq_norm(d), want)

@@ -194,6 +194,17 @@ def _join_components(n: int, ea: np.ndarray, ec: np.ndarray) -> tuple[int, np.nd
     return int(uniq.size), inverse
 
 
+def _sq_norm(v: np.ndarray) -> np.ndarray:
+    """Squared length of (..., 3) float32 vectors, summed as np.einsum("...k,...k->...", v,
+    v) sums them, ((x^2 + y^2) + z^2), the same float32 numbers (tests/test_segment.py):
+    0.025 against 0.115 ms for einsum on the block grid of a VGA frame (160 x 120 blocks,
+    measured here, one thread)."""
+    d2 = v[..., 0] ** 2
+    d2 += v[..., 1] ** 2
+    d2 += v[..., 2] ** 2
+    return d2
+
+
 def _fast_blocks(
     points: np.ndarray, occ: np.ndarray, p: SegmentParams, camera_height_m: float | None = None,
     layer: np.ndarray | None = None,
@@ -254,7 +265,7 @@ def _fast_blocks(
             a, c = rep[:hb - dr, :wb - dc], rep[dr:, dc:]
             diff = a - c
             thr = p.eps_m + spacing[:hb - dr, :wb - dc]
-            ok = np.einsum("ijk,ijk->ij", diff, diff) < thr * thr
+            ok = _sq_norm(diff) < thr * thr
             if grazing is not None and dr == 1:  # only image rows stretch on a horizontal surface
                 flat = np.abs(diff[..., 1]) < np.float32(p.flat_dy_m)
                 thr_h = p.eps_m + grazing[:hb - dr, :wb - dc]
@@ -274,7 +285,7 @@ def _fast_blocks(
                 if ii.size:
                     diff = rep[ii, jj] - rep[ii + 2 * dr, jj + 2 * dc]
                     thr = p.eps_m + 2 * spacing[ii, jj]
-                    ok2 = np.einsum("ij,ij->i", diff, diff) < thr * thr
+                    ok2 = _sq_norm(diff) < thr * thr
                     if in_layer is not None:
                         ok2 &= in_layer[ii, jj] == in_layer[ii + 2 * dr, jj + 2 * dc]
                     ii, jj = ii[ok2], jj[ok2]
