@@ -108,12 +108,18 @@ def _read_png(path: Path, depth_scale: float = DEFAULT_DEPTH_SCALE) -> np.ndarra
     return _finish(img.astype(np.float32) / np.float32(depth_scale), path)
 
 
-def _finish(depth_m: np.ndarray, source: str | Path | None) -> np.ndarray:
+def _finish(depth_m: np.ndarray, source: str | Path | None, top: float | None = None) -> np.ndarray:
+    """Zero is no reading (NaN); refuse a frame without a reading or beyond any sensor's
+    range. ``top``: the frame's largest value, NaN-skipping, when the caller has it (an
+    array's check takes it: one pass less over the frame, ~0.1 ms of VGA here)."""
     depth_m = depth_m.astype(np.float32, copy=False)
     depth_m[depth_m == 0] = np.nan
-    # the callers refused inf: the largest reading, NaN-skipping, is NaN only where there is
-    # none (one pass for np.isfinite(...).any() and np.nanmax's two)
-    top = float(np.fmax.reduce(depth_m, axis=None, initial=np.nan))
+    if top is None:
+        # the callers refused inf: the largest reading, NaN-skipping, is NaN only where
+        # there is none (one pass for np.isfinite(...).any() and np.nanmax's two)
+        top = float(np.fmax.reduce(depth_m, axis=None, initial=np.nan))
+    elif not top > 0:  # no value above zero (the callers refused negatives): no reading
+        top = math.nan
     if math.isnan(top):
         raise InputError("depth frame has no valid reading (all zero)", source)
     if top > MAX_PLAUSIBLE_DEPTH_M:
@@ -156,7 +162,7 @@ def load_depth(
             raise InputError("depth array holds inf values", source)
         if lo < 0:
             raise InputError("depth array holds negative values", source)
-        out = _finish(out, source)
+        out = _finish(out, source, top=hi)
     if camera is not None and out.shape != (camera.height, camera.width):
         raise InputError(
             f"frame is {out.shape[1]} x {out.shape[0]} but camera {camera.name!r} is {camera.width} x {camera.height}",
