@@ -285,3 +285,22 @@ def test_squared_lengths_are_einsums():
     for d in (v, v[:, 1:] - v[:, :-1], rep[1:] - rep[:-1], rep[0]):
         want = np.einsum("ijk,ijk->ij" if d.ndim == 3 else "ij,ij->i", d, d)  # as _fast_blocks had it
         np.testing.assert_array_equal(_sq_norm(d), want)
+
+
+@pytest.mark.parametrize("seed", [0, 3, 6])
+def test_fast_sizes_are_the_painted_pixel_counts(seed):
+    # the fast method's sizes (the components' block pixel counts less the depth edges'
+    # dropped pixels) are the labelled pixels counted on the painted image, walls layer too
+    from semsynth.perception.walls import wall_mask
+
+    kind = ("room", "stairs_up", "furniture")[seed % 3]
+    fr = render(make_scene(seed, kind=kind), CAM, Pose(1.2, 15.0, 0.0), noise=True, seed=seed)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM, depth=fr.depth)
+    pts = res.pose.to_ground(CAM.backproject(fr.depth))
+    occ = res.occupied() & np.isfinite(fr.depth)
+    for apart in (None, wall_mask(pts, occ, floor=res.mask)):
+        seg = segment.segment(pts, occ, "fast", segment.SegmentParams(focal_px=CAM.fx),
+                              camera_height_m=res.pose.height_m, apart=apart)
+        counted = np.bincount(seg.labels.ravel() + 1, minlength=seg.n_segments + 1)[1:]
+        assert seg.n_segments > 0
+        np.testing.assert_array_equal(np.asarray(seg.sizes), counted)

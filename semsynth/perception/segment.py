@@ -311,12 +311,11 @@ def _fast_blocks(
     block_label[has] = lut[comp]
     # per pixel: its block's label (_paint); in the few blocks whose points spread wider
     # than pixel_eps (a block across a depth edge), only the pixels near the block mean keep it
-    # exact pixel counts per kept segment: the blocks' occupied counts, less the pixels
-    # the depth-edge refinement below drops (no pass over the frame for it)
+    # exact pixel counts per kept segment: the blocks' occupied counts (the component sizes
+    # above: integer sums, exact in float64), less the pixels the depth-edge refinement
+    # below drops (no pass over the frame for it)
     k = int(keep.size)
-    counts = np.zeros(k, dtype=np.int64)
-    kept = block_label[has] >= 0
-    np.add.at(counts, block_label[has][kept], px[kept])
+    counts = size[keep].astype(np.int64)
     # spread from the forward coordinate alone (E[z^2] - E[z]^2): a depth edge changes it
     # most, and one channel costs a third of three
     zz = cv2.extractChannel(pp, 2)  # contiguous: squaring a strided channel costs twice as much
