@@ -304,3 +304,31 @@ def test_fast_sizes_are_the_painted_pixel_counts(seed):
         counted = np.bincount(seg.labels.ravel() + 1, minlength=seg.n_segments + 1)[1:]
         assert seg.n_segments > 0
         np.testing.assert_array_equal(np.asarray(seg.sizes), counted)
+
+
+def test_paint_is_the_plain_one():
+    # _paint (np.repeat and cv2.copyTo onto -1) gives the image the first-written paint
+    # gave (cv2's nearest-neighbour resize, the far pixels dropped, np.copyto off the
+    # occupied pixels): frames a whole number of blocks and not (padded blocks)
+    import cv2
+
+    def plain(blocks, occ):
+        h, w = occ.shape
+        hb, wb = blocks.label.shape
+        b = blocks.block
+        lab = cv2.resize(blocks.label, (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
+        lab[blocks.far] = -1
+        lab = lab[:h, :w]
+        np.copyto(lab, np.int32(-1), where=~occ)
+        return lab
+
+    fr = render(make_scene(4, kind="furniture"), CAM, Pose(1.1, 20.0, 0.0), noise=True, seed=4)
+    res = ground.detect_ground(CAM.backproject(fr.depth), CAM, depth=fr.depth)
+    pts = res.pose.to_ground(CAM.backproject(fr.depth))
+    occ = res.occupied() & np.isfinite(fr.depth)
+    p = segment.SegmentParams(focal_px=CAM.fx)
+    for rows, cols in ((480, 640), (478, 637)):
+        o = np.ascontiguousarray(occ[:rows, :cols])
+        blocks = segment._fast_blocks(np.ascontiguousarray(pts[:rows, :cols]), o, p, res.pose.height_m)
+        assert blocks.k > 0 and blocks.far[0].size > 0  # segments and depth-edge pixels painted
+        np.testing.assert_array_equal(segment._paint(blocks, o), plain(blocks, o))

@@ -159,13 +159,16 @@ def _fast(
 def _paint(blocks: _Blocks, occ: np.ndarray) -> np.ndarray:
     """Each occupied pixel takes its block's label, but the depth edges' far pixels."""
     h, w = occ.shape
-    hb, wb = blocks.label.shape
     b = blocks.block
-    lab = cv2.resize(blocks.label, (wb * b, hb * b), interpolation=cv2.INTER_NEAREST)
+    # each block's label on its b x b pixels by two np.repeat (0.08 against 0.27 ms for
+    # cv2.resize's nearest neighbour of int32 on a VGA frame), then copied onto the
+    # occupied pixels of a -1 image (cv2.copyTo: 0.22 against 0.50 ms for the whole paint
+    # with np.copyto's where=~occ; measured here on the real Kinect frame, one thread)
+    lab = np.repeat(np.repeat(blocks.label, b, axis=1), b, axis=0)
     lab[blocks.far] = -1
-    lab = lab[:h, :w]
-    np.copyto(lab, np.int32(-1), where=~occ)
-    return lab
+    out = np.full((h, w), -1, dtype=np.int32)
+    cv2.copyTo(np.ascontiguousarray(lab[:h, :w]), occ.view(np.uint8), out)
+    return out
 
 
 def _join_components(n: int, ea: np.ndarray, ec: np.ndarray) -> tuple[int, np.ndarray]:
