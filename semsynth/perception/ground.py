@@ -409,8 +409,7 @@ def _raised_top(grid: tuple[np.ndarray, np.ndarray], plane: np.ndarray, p: _Comm
     ``raised_side_share`` of the level's pixels. ``grid``: the decimated (points, valid).
     """
     pts, valid = grid
-    h = pts.reshape(-1, 3) @ plane[:3].astype(np.float32) + np.float32(plane[3])
-    h = h.reshape(valid.shape)
+    h = _plane_heights(pts, plane)
     with np.errstate(invalid="ignore"):
         on = valid & (np.abs(h) < threshold)
         low = valid & (h < -p.below_m)
@@ -534,6 +533,17 @@ def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams,
     return flat[keep_cell[keys_w]]
 
 
+def _plane_heights(points: np.ndarray, plane: np.ndarray) -> np.ndarray:
+    """n . p + d of every point of an (h, w, 3) cloud, (h, w) float32, NaN kept.
+
+    One cv2.transform pass (a 1 x 4 matrix): 0.13 against 0.30 ms for numpy's product and
+    shift on a VGA cloud, 0.04 against 0.09 ms on its decimated grid (measured here, one
+    thread); float32 either way, rounded differently in the last bit where the two fuse
+    multiply-adds differently (up to 2.4e-7 m on the real Kinect frame's grid)."""
+    m = np.asarray(plane, dtype=np.float32).reshape(1, 4)
+    return cv2.transform(np.ascontiguousarray(points, dtype=np.float32), m).reshape(points.shape[:2])
+
+
 def _decide(points: np.ndarray, z: np.ndarray, in_range: np.ndarray | None, plane: np.ndarray, p: _CommonParams,
             floor_sigma_m: float = 0.0):
     """Full-resolution height above the plane, ground mask and hole mask (``z``: the
@@ -550,11 +560,7 @@ def _decide(points: np.ndarray, z: np.ndarray, in_range: np.ndarray | None, plan
     than the Kinect v1 model (time of flight on a dark carpet, stereo at range) does not
     leave its floor as a carpet of small "objects" that link everything standing on it.
     """
-    # n . p + d in one cv2.transform pass (a 1 x 4 matrix): 0.13 against 0.30 ms for
-    # numpy's product and shift on a VGA cloud (measured here, one thread); float32 either
-    # way, rounded differently in the last bit where the two fuse multiply-adds differently
-    m = np.asarray(plane, dtype=np.float32).reshape(1, 4)
-    height = cv2.transform(np.ascontiguousarray(points, dtype=np.float32), m).reshape(points.shape[:2])
+    height = _plane_heights(points, plane)
     return _masks(height, z, in_range, plane, p, floor_sigma_m)
 
 
@@ -638,7 +644,7 @@ def _refine(sub_pts: np.ndarray, sub_valid: np.ndarray, plane: np.ndarray, pose:
     """Least-squares refit of ``plane`` on the decimated pixels within ``fit_band_m`` of it:
     (plane, pose, the floor's height noise, the pixels it rests on). The refit is kept only
     when it passes :func:`_check_plane`."""
-    h_sub = sub_pts.reshape(-1, 3) @ plane[:3].astype(np.float32) + np.float32(plane[3])
+    h_sub = _plane_heights(sub_pts, plane).ravel()
     with np.errstate(invalid="ignore"):
         g_sub = sub_valid.ravel() & (np.abs(h_sub) < params.fit_band_m)
     g_idx = np.flatnonzero(g_sub)
