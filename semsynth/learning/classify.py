@@ -339,7 +339,13 @@ def normalize_views(views: np.ndarray) -> np.ndarray:
     (tests/test_classify.py checks it), at a few numpy calls for the batch instead of
     per cloud (~35 us each)."""
     p = views - views.mean(axis=1, keepdims=True)
-    r = np.sqrt((p**2).sum(axis=2).max(axis=1))
+    # each point's squared radius as numpy sums an axis of three, ((x^2 + y^2) + z^2),
+    # without its slow reduction over so short an axis: the batch's normalisation 0.18 ->
+    # 0.12 ms for 9 clouds of 384 points (measured here, one thread)
+    sq = p[..., 0] ** 2
+    sq += p[..., 1] ** 2
+    sq += p[..., 2] ** 2
+    r = np.sqrt(sq.max(axis=1))
     return p / np.maximum(r, np.float32(1e-6))[:, None, None]
 
 
