@@ -531,11 +531,26 @@ def test_rise_test_reads_the_depth_image_as_the_points_z_channel():
     assert 0 < np.count_nonzero(a) < np.count_nonzero(mask)  # some pixels were un-marked
 
 
+def _lowest_gathered(points, valid, p):
+    """The reference form of DCGD step 2 (ground._lowest_in_cuts), on a gather of the valid
+    points: per (depth cut, column) cell the largest camera y, and the pixels that reach it."""
+    w = valid.shape[1]
+    n_cuts = int(np.floor((p.z_max_m - p.z_min_m) / p.dz_m)) + 1
+    flat = np.flatnonzero(valid)
+    pts = points.reshape(-1, 3)[flat]
+    key = np.clip(((pts[:, 2] - p.z_min_m) / p.dz_m).astype(np.int64), 0, n_cuts - 1) * w + flat % w
+    best = np.full(n_cuts * w, -np.inf, dtype=np.float32)
+    np.maximum.at(best, key, pts[:, 1])
+    winner = pts[:, 1] >= best[key]
+    return flat[winner], key[winner], best
+
+
 def test_dcgd_on_the_planes_is_dcgd_on_the_gathered_points():
-    # _dcgd_index over the whole grid's y and z planes (invalid pixels keyed apart) keeps
-    # the candidates the gather of the valid points keeps, in the same order: rendered
-    # rooms, stairs down, the range's own mask and random holes in it; and _sub_cloud's
-    # planes are the decimated cloud's channels
+    # DCGD's step 2 over the whole grid's y and z planes (invalid pixels keyed apart) keeps
+    # the pixels, cells and heights the gather of the valid points keeps, in the same
+    # order: rendered rooms, stairs down, the range's own mask and random holes in it; the
+    # candidates are the same from the given planes and from the cloud's own channels; and
+    # _sub_cloud's planes are the decimated cloud's channels
     p = ground.DCGDParams()
     gen = np.random.default_rng(9)
     kept = 0
@@ -548,8 +563,10 @@ def test_dcgd_on_the_planes_is_dcgd_on_the_gathered_points():
         np.testing.assert_array_equal(z, sub[..., 2])
         valid = ground._in_range(depth, p)[::2, ::2]
         for mask in (valid, valid & (gen.random(valid.shape) < 0.7), np.zeros_like(valid)):
-            want = ground._dcgd_index(sub, mask, p)
-            got = ground._dcgd_index(sub, mask, p, planes=(y, z))
-            np.testing.assert_array_equal(got, want)
-            kept += want.size
+            for got, want in zip(ground._lowest_in_cuts((y, z), mask, p), _lowest_gathered(sub, mask, p),
+                                 strict=True):
+                np.testing.assert_array_equal(got, want)
+            cands = ground._dcgd_index(sub, mask, p, planes=(y, z))
+            np.testing.assert_array_equal(ground._dcgd_index(sub, mask, p), cands)
+            kept += cands.size
     assert kept > 1000  # candidates were compared, not only empty sets

@@ -442,48 +442,44 @@ def dcgd_candidates(points: np.ndarray, valid: np.ndarray, p: DCGDParams) -> np.
     return out
 
 
+def _lowest_in_cuts(planes: tuple[np.ndarray, np.ndarray], valid: np.ndarray, p: DCGDParams
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """DCGD step 2: in each (depth cut, image column) cell the lowest valid pixel (the
+    largest camera y). Returns the winners' flat indices (row-major), their cell keys and
+    each cell's largest y (-inf where empty), over the whole grid's planes: the invalid
+    pixels are keyed to a cell of their own that no pixel wins, rather than gathered out
+    (test_ground compares it with the gather)."""
+    h, w = valid.shape
+    n_cuts = int(math.floor((p.z_max_m - p.z_min_m) / p.dz_m)) + 1
+    y, z = (np.ascontiguousarray(a).ravel() for a in planes)
+    with np.errstate(invalid="ignore"):  # NaN where there is no reading: never valid
+        cut = ((z - p.z_min_m) / p.dz_m).astype(np.int64)
+        np.clip(cut, 0, n_cuts - 1, out=cut)
+        key = (cut.reshape(h, w) * w + np.arange(w)).ravel()
+        key[~valid.ravel()] = n_cuts * w  # the invalid pixels' own cell
+        best = np.full(n_cuts * w + 1, -np.inf, dtype=np.float32)
+        np.maximum.at(best, key, y)
+        best[-1] = np.inf  # no pixel wins the invalid pixels' cell
+        flat = np.flatnonzero(y >= best[key])
+    return flat, key[flat], best[:-1]
+
+
 def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams,
                 planes: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Flat indices (into an (h, w) grid, contiguous points) of the DCGD candidates.
 
     ``planes``: the points' y and z as contiguous (h, w) planes, when the caller has them
-    (detect_ground from the depth image): step 2 then runs over the whole grid, the
-    invalid pixels keyed to a cell of their own, instead of on a gather of the valid ones:
-    the same winners, 0.63 against 0.94 ms for that part on the real Kinect frame's grid
-    (79 % of it valid; measured here, one thread)."""
+    (detect_ground from the depth image; otherwise they are copied out of ``points``).
+    Step 2 runs over the whole grid, the invalid pixels keyed to a cell of their own,
+    rather than on a gather of the valid ones: the same winners in the same order (the
+    gather is kept in test_ground as the reference), 0.63 against 0.94 ms for that part on
+    the real Kinect frame's grid (79 % of it valid; measured here, one thread)."""
     h, w = valid.shape
-    n_cuts = int(math.floor((p.z_max_m - p.z_min_m) / p.dz_m)) + 1
     if planes is None:
-        flat = np.flatnonzero(valid)
-        if flat.size == 0:
-            return flat
-        pts = np.take(points.reshape(-1, 3), flat, axis=0)
-        cols = flat - flat // w * w  # flat % w: numpy's int64 % took 3 x a floor division here
-        y, z = pts[:, 1], pts[:, 2]
-        cut = np.clip(((z - p.z_min_m) / p.dz_m).astype(np.int64), 0, n_cuts - 1)
-        key = cut * w + cols
-        # step 2: per (cut, column) the lowest pixel = the largest camera y
-        best = np.full(n_cuts * w, -np.inf, dtype=np.float32)
-        np.maximum.at(best, key, y)
-        winner = y >= best[key]
-        keys_w = key[winner]
-        flat = flat[winner]
-    else:
-        y, z = (np.ascontiguousarray(a).ravel() for a in planes)
-        with np.errstate(invalid="ignore"):  # NaN where there is no reading: never valid
-            cut = ((z - p.z_min_m) / p.dz_m).astype(np.int64)
-            np.clip(cut, 0, n_cuts - 1, out=cut)
-            key = (cut.reshape(h, w) * w + np.arange(w)).ravel()
-            key[~valid.ravel()] = n_cuts * w  # the invalid pixels' own cell, dropped below
-            # step 2: per (cut, column) the lowest pixel = the largest camera y
-            best = np.full(n_cuts * w + 1, -np.inf, dtype=np.float32)
-            np.maximum.at(best, key, y)
-            best[-1] = np.inf  # no pixel wins the invalid pixels' cell
-            flat = np.flatnonzero(y >= best[key])
-            best = best[:-1]
-        if flat.size == 0:
-            return flat
-        keys_w = key[flat]
+        planes = (points[..., 1], points[..., 2])
+    flat, keys_w, best = _lowest_in_cuts(planes, valid, p)
+    if flat.size == 0:
+        return flat
     # one value per occupied (cut, column), in row-major (cut, column) order
     cell = np.flatnonzero(np.isfinite(best))
     if cell.size == 0:
@@ -528,7 +524,7 @@ def _dcgd_index(points: np.ndarray, valid: np.ndarray, p: DCGDParams,
         if not convex.any():
             break
         alive[ids[convex]] = False
-    keep_cell = np.zeros(n_cuts * w, dtype=bool)
+    keep_cell = np.zeros(best.size, dtype=bool)  # one per (cut, column) cell
     keep_cell[cell[alive[sub]]] = True
     return flat[keep_cell[keys_w]]
 
