@@ -214,29 +214,3 @@ def test_random_input_never_crashes(seed, h, w, k, scale, nan_frac):
         assert f.area_m2 >= 0 and f.height_class in (0, 1, 2) and f.area_class in (0, 1, 2)
         assert f.min_y_m <= f.height_m + 1e-6
         assert np.isfinite(f.centroid_m).all() and len(f.points) <= f.n_points
-
-
-def test_footprints_of_many_groups_are_each_groups_own(real_depth_path):
-    # footprints (the grid rows' ends of every large group in one set of calls) gives each
-    # group the hull and area footprint gives it alone: the real Kinect frame's segments,
-    # and random groups small (exact hull) and large, one spread so far that its grid would
-    # exceed 4e6 cells (all its points), one a single row, one a single point
-    from semsynth.io.depthio import load_depth
-    from semsynth.pipeline import Pipeline
-
-    cam = Camera.preset("kinect1")
-    res = Pipeline(camera=cam, classifier=None, merge=False).run(load_depth(real_depth_path, cam))
-    segs = res.segments
-    groups = [(s.points[:, 0], s.points[:, 2]) for s in segs]
-    gen = np.random.default_rng(8)
-    for n, spread in ((1, 1.0), (50, 0.5), (999, 1.0), (1001, 1.0), (5000, 2.0), (3000, 30.0), (20000, 3.0)):
-        groups.append(tuple(gen.uniform(0, spread, (2, n)).astype(np.float32)))
-    groups.append((gen.uniform(0, 2, 4000).astype(np.float32), np.full(4000, 1.5, np.float32)))
-    x = np.concatenate([g[0] for g in groups]).astype(np.float32)
-    z = np.concatenate([g[1] for g in groups]).astype(np.float32)
-    got = features.footprints(x, z, np.array([len(g[0]) for g in groups]))
-    assert len(got) == len(groups) and sum(len(g[0]) > features.EXACT_HULL_POINTS for g in groups) > 5
-    for (hull, area), (gx, gz) in zip(got, groups, strict=True):
-        want_hull, want_area = features.footprint(gx, gz)
-        np.testing.assert_array_equal(hull, want_hull)
-        assert area == want_area

@@ -105,74 +105,10 @@ def footprint(x: np.ndarray, z: np.ndarray, cell_m: float = 0.005) -> tuple[np.n
     if x.size == 0:
         return np.zeros((0, 2)), 0.0
     # few points (cv2's hull of 500 points: 9 us, the grid: 50 us): the plain hull
-    return _hull(np.stack([x, z], axis=1) if x.size <= EXACT_HULL_POINTS else _row_ends(x, z, cell_m))
-
-
-# footprint: up to this many points take the exact hull, more the grid rows' ends
-EXACT_HULL_POINTS = 1000
-
-
-def _hull(cand: np.ndarray) -> tuple[np.ndarray, float]:
-    """Convex hull (M, 2) of (N, 2) float32 candidates and its area (0 under 3 vertices)."""
+    cand = np.stack([x, z], axis=1) if x.size <= 1000 else _row_ends(x, z, cell_m)
     hull = cv2.convexHull(cand.reshape(-1, 1, 2)).reshape(-1, 2)
     area = float(cv2.contourArea(hull.reshape(-1, 1, 2))) if len(hull) >= 3 else 0.0
     return hull.astype(np.float64), area
-
-
-def footprints(x: np.ndarray, z: np.ndarray, counts: np.ndarray,
-               cell_m: float = 0.005) -> list[tuple[np.ndarray, float]]:
-    """:func:`footprint` of every group of consecutive float32 points (the first counts[0]
-    of ``x``, ``z``, then the next counts[1], ...; none empty): the same hulls and areas,
-    with the grid rows' ends of all the groups found in one set of numpy calls instead of
-    ~20 a group (each group's cells from its own origin, the same float32 operations).
-    Measured here on the real Kinect frame's 17 segments, one thread, interleaved call by
-    call: 1.21 -> 1.12 ms (most of what is left is passes over the points, not calls)."""
-    counts = np.asarray(counts, dtype=np.int64)
-    starts = np.cumsum(counts) - counts
-    large = counts > EXACT_HULL_POINTS
-    cands = iter(_row_ends_many(x, z, counts, cell_m, large) if large.any() else ())
-    return [_hull(next(cands)) if big else footprint(x[a : a + n], z[a : a + n])
-            for a, n, big in zip(starts.tolist(), counts.tolist(), large.tolist(), strict=True)]
-
-
-def _row_ends_many(x: np.ndarray, z: np.ndarray, counts: np.ndarray, cell_m: float,
-                   want: np.ndarray) -> list[np.ndarray]:
-    """:func:`_row_ends` of the groups ``want`` (bool, one per group) of consecutive
-    points (see :func:`footprints`): each point's cell from its own group's origin, each
-    group's row ends among its own rows, so every group's candidates are its own call's."""
-    first = np.cumsum(counts) - counts
-    gx, gz = x[: first[-1] + counts[-1]], z[: first[-1] + counts[-1]]
-    x0, z0 = np.minimum.reduceat(gx, first), np.minimum.reduceat(gz, first)
-    inv = np.float32(1.0 / cell_m)
-    cx = ((gx - np.repeat(x0, counts)) * inv).astype(np.int32)
-    cz = ((gz - np.repeat(z0, counts)) * inv).astype(np.int32)
-    nx = np.maximum.reduceat(cx, first).astype(np.int64) + 1
-    nz = np.maximum.reduceat(cz, first).astype(np.int64) + 1
-    huge = nx * nz > 4_000_000  # all the points there (_row_ends' rule)
-    # the other groups' points (and a huge one's) go to one row of their own, never read
-    skip = ~want | huge
-    nz[skip] = 1
-    cz[np.repeat(skip, counts)] = 0
-    rows0 = np.cumsum(nz) - nz  # each group's first grid row in one array of every row
-    key = np.repeat(rows0, counts) + cz
-    left = np.repeat(nx.astype(np.int32), nz)
-    right = np.full(int(nz.sum()), -1, dtype=np.int32)
-    np.minimum.at(left, key, cx)
-    np.maximum.at(right, key, cx)
-    half, cell = np.float32(cell_m / 2), np.float32(cell_m)
-    out = []
-    for j in np.flatnonzero(want).tolist():
-        a, n = int(first[j]), int(counts[j])
-        if huge[j]:
-            out.append(np.stack([gx[a : a + n], gz[a : a + n]], axis=1))
-            continue
-        r0 = int(rows0[j])
-        rows = np.flatnonzero(right[r0 : r0 + int(nz[j])] >= 0)
-        zz = np.concatenate([rows, rows]).astype(np.float32) * cell + z0[j] + half
-        ends = np.concatenate([left[r0 + rows], right[r0 + rows]])
-        xx = ends.astype(np.float32) * cell + x0[j] + half
-        out.append(np.stack([xx, zz], axis=1))
-    return out
 
 
 def _row_ends(x: np.ndarray, z: np.ndarray, cell_m: float) -> np.ndarray:
@@ -256,14 +192,13 @@ def compute_features(
     cent = np.stack([np.add.reduceat(c, starts, dtype=np.float64) for c in (x, y, z)], axis=1)
     cent /= counts[present][:, None]
     min_y = np.minimum.reduceat(y, starts)
-    hulls = footprints(xc, zc, counts[present])
     out: list[SegmentFeatures] = []
     for j, k in enumerate(present):
         n = int(counts[k])
         a, b = int(starts[j]), int(starts[j]) + n
         step = -(-n // t.max_points)  # a strided subset keeps the spatial spread
         height = _percentile(y[a:b:step], t.height_percentile)
-        hull, area = hulls[j]
+        hull, area = footprint(xc[a:b], zc[a:b])
         out.append(SegmentFeatures(
             id=int(k), n_points=int(n_true[k]), height_m=height, min_y_m=float(min_y[j]), area_m2=area,
             footprint_m=hull, centroid_m=cent[j],
