@@ -29,11 +29,13 @@ from semsynth.io.depthio import DEFAULT_DEPTH_SCALE, check_depth_scale, load_dep
 from semsynth.perception.camera import Camera, Pose, resolve_camera
 from semsynth.perception.features import FeatureThresholds, SegmentFeatures, compute_features
 from semsynth.perception.ground import DCGDParams, GroundResult, RansacParams, detect_ground
-from semsynth.perception.merge import absorb_into_flights, merge_pieces
+from semsynth.perception.merge import absorb_into_flights, footprints_within, merge_pieces
 from semsynth.perception.segment import Segmentation, SegmentParams, segment
 from semsynth.perception.stairs import (
     LEVEL_BAND_M,
     LEVEL_STEP_PX,
+    MAX_FIRST_RISERS,
+    RISER_M,
     Treads,
     descent_mask,
     even_flight,
@@ -176,6 +178,9 @@ class SegmentLabel:
     reason: str | None = None
     # the treads of a stair flight (semsynth.perception.stairs), 0 for anything else
     treads: int = 0
+    # the other segments whose treads make this flight together with its own (a flight in
+    # pieces: Pipeline._flights_in_pieces); the merge joins them to it
+    pieces: tuple[int, ...] = ()
 
 
 @dataclass
@@ -427,15 +432,18 @@ class Pipeline:
             for s, r in zip(segments, results, strict=True)]
         found = iter(find_treads_many([s.points for s, on in zip(segments, look, strict=True) if on]))
         out: list[SegmentLabel] = []
+        seen: list[tuple[Treads, bool]] = []  # each segment's treads, and whether among its level pixels
         for s, r, on in zip(segments, results, look, strict=True):
             wall = s.id in walls
             if s.id in stairwells:
                 treads = stairwells[s.id]
             else:
                 treads = next(found) if on else no_treads
-            if (grid is not None and on and not wall and not treads.flight and not treads.first_step
-                    and r is not None and r.label == SemanticClass.STAIRS and r.prob >= self.prob_threshold):
+            relevel = (grid is not None and on and not wall and not treads.flight and not treads.first_step
+                       and r is not None and r.label == SemanticClass.STAIRS and r.prob >= self.prob_threshold)
+            if relevel:
                 treads = _level_treads(*grid, s.id)
+            seen.append((treads, relevel))
             label, reason = self._verdict(r, treads, s.id in stairwells, wall)
             if label == SemanticClass.STAIRS and treads.flight:
                 label = resolve_stairs(label, below_floor=treads.direction == "down")
@@ -443,6 +451,63 @@ class Pipeline:
                 label = resolve_stairs(label, below_floor=bool(s.centroid_m[1] < -DROP_BELOW_M))
             out.append(SegmentLabel(prediction=r, label=label, reason=reason,
                                     treads=len(treads.levels_m) if treads.flight else 0))
+        if grid is not None:
+            out = self._flights_in_pieces(segments, out, seen, walls | set(stairwells), grid)
+        return out
+
+    def _flights_in_pieces(
+        self, segments: list[SegmentFeatures], labels: list[SegmentLabel], seen: list[tuple[Treads, bool]],
+        skip: set[int], grid: tuple[np.ndarray, np.ndarray],
+    ) -> list[SegmentLabel]:
+        """A flight whose first step lies in another segment than the treads above it.
+
+        A segment the network calls stairs whose treads make a run one riser apart but
+        whose nearest tread lies too high over the floor for a flight (find_treads'
+        MAX_FIRST_RISERS) is the upper part of one, or no flight at all. When a segment
+        beside it (footprints within FLIGHT_GAP_M) reaching lower holds the steps below,
+        the two clouds together make the flight: find_treads on their union (or on their
+        level pixels, as _level_treads) finds a flight climbing away from the camera whose
+        treads take in the segment's lowest one and go on below it. Then both are that
+        flight, stairs up, and the merge joins them. The segment beside it may be an
+        unlabelled one or a flight already; not a wall, a stairwell or labelled furniture.
+        Seen on new rendered rooms, a decision made on none of them: 1110002 (RealSense,
+        behind a toilet: the first tread, 0.27 m, on the stringer's piece, the next three
+        0.46-0.82 m apart), 1140014 (Kinect v2, open risers: the first tread, 0.23 m, with
+        the stringers' feet, network put_in p = 0.57; three treads above at p = 1.00), and
+        1150050 (Kinect v2, a turning flight: its first treads a flight already, its upper
+        run beside it at p = 0.78, the flight's largest piece)."""
+        out = list(labels)
+        stairs = (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)
+        for k, (s, lab) in enumerate(zip(segments, labels, strict=True)):
+            r = lab.prediction
+            if r is None or r.label != SemanticClass.STAIRS or lab.label in stairs or s.id in skip:
+                continue
+            # the pieces it could continue into, before its level pixels are looked at (~4 ms)
+            near = [j for j, n in enumerate(segments) if j != k and n.id not in skip
+                    and (out[j].label is None and out[j].reason in ("below_threshold", "stairs_without_treads")
+                         or out[j].label == SemanticClass.STAIRS_UP) and footprints_within(s, n)]
+            if not near:
+                continue
+            treads, relevel = seen[k]
+            if not _upper_run(treads) and not relevel:
+                treads = _level_treads(*grid, s.id)
+            if not _upper_run(treads):
+                continue
+            lowest = treads.levels_m[0]
+            near = [j for j in near if segments[j].min_y_m < lowest - RISER_M[0] / 2]
+            for j in sorted(near, key=lambda j: -segments[j].n_points):
+                n = segments[j]
+                both = find_treads(np.concatenate([s.points, n.points]))
+                if not _continues(both, lowest):
+                    both = _level_treads(*grid, (s.id, n.id))
+                if not _continues(both, lowest):
+                    continue
+                count = len(both.levels_m)
+                out[k] = dataclasses.replace(lab, label=SemanticClass.STAIRS_UP, reason=None, treads=count,
+                                             pieces=(*lab.pieces, n.id))
+                if out[j].label is None:
+                    out[j] = dataclasses.replace(out[j], label=SemanticClass.STAIRS_UP, reason=None, treads=count)
+                break
         return out
 
     def _join_flights(
@@ -457,14 +522,20 @@ class Pipeline:
             return segmentation, segments, labels
         loose = {s.id for s, lab in zip(segments, labels, strict=True)
                  if lab.label is None and lab.reason in ("below_threshold", "stairs_without_treads")}
-        res = absorb_into_flights(segmentation, segments, up, loose, self.thresholds)
+        pieces = {s.id: lab.pieces for s, lab in zip(segments, labels, strict=True) if lab.pieces}
+        res = absorb_into_flights(segmentation, segments, up, loose, self.thresholds, pieces=pieces)
         if res is None:
             return segmentation, segments, labels
         out: list[SegmentLabel | None] = [None] * len(res.segments)
+        rank: list[tuple[bool, bool, float]] = [(False, False, 0.0)] * len(res.segments)
         for s, lab in zip(segments, labels, strict=True):
             k = int(res.new_id[s.id])
-            if k >= 0 and (out[k] is None or s.id in up):  # a joined flight keeps the flight's label
-                out[k] = lab
+            # a joined flight keeps the flight's label; of a flight in pieces (several labelled
+            # stairs up), the one the network is surest is stairs (scene.json's raw_label, prob)
+            p = lab.prediction
+            r = (s.id in up, p is not None and p.label == SemanticClass.STAIRS, 0.0 if p is None else float(p.prob))
+            if k >= 0 and (out[k] is None or r > rank[k]):
+                out[k], rank[k] = dataclasses.replace(lab, pieces=()), r  # the old ids are gone
         return res.segmentation, res.segments, out
 
     def _verdict(
@@ -761,7 +832,31 @@ def _add_stairwells(
                         segmentation.apart_ids), found
 
 
-def _level_treads(points_g: np.ndarray, seg_labels: np.ndarray, seg_id: int) -> Treads:
+def _upper_run(treads: Treads) -> bool:
+    """Treads one riser apart (two or more) that are no flight only because the nearest
+    lies too high over the floor (find_treads' MAX_FIRST_RISERS): a flight's upper part."""
+    return (not treads.flight and treads.riser_m is not None and len(treads.levels_m) >= 2
+            and treads.levels_m[0] > MAX_FIRST_RISERS * treads.riser_m)
+
+
+def _continues(treads: Treads, lowest_m: float) -> bool:
+    """``treads`` make a flight up, climbing away from the camera, that takes in a tread at
+    ``lowest_m`` (within find_treads' LEVEL_BAND_M) and goes on below it (half the least
+    riser lower at least): the flight a piece's upper run belongs to (_flights_in_pieces)."""
+    if not treads.flight or treads.direction != "up" or not _climbs_away(treads):
+        return False
+    return (treads.levels_m[0] < lowest_m - RISER_M[0] / 2
+            and any(abs(v - lowest_m) <= LEVEL_BAND_M for v in treads.levels_m))
+
+
+def _climbs_away(treads: Treads) -> bool:
+    """Seen from the floor, a flight's top tread lies farther from the camera than its first
+    (top view; see _level_treads)."""
+    near, far = (float(np.hypot(*treads.centres_m[k])) for k in (0, -1))
+    return far > near
+
+
+def _level_treads(points_g: np.ndarray, seg_labels: np.ndarray, seg_id: int | tuple[int, ...]) -> Treads:
     """find_treads on the level pixels of one segment (stairs.level_mask over its box): a
     flight seen from its foot shows its risers, and under stereo noise their pixels bury
     the treads' peaks (rendered rooms 950038 and 980056, RealSense at 2.6-3.9 m: risers
@@ -773,20 +868,20 @@ def _level_treads(points_g: np.ndarray, seg_labels: np.ndarray, seg_id: int) -> 
     without stairs, nothing else changed) and the 8 real frames: asked of 3 rendered
     segments (all on flights; 950038 and 980056 found, 970002's upper steps not) and 3 real
     ones (built-in cupboards: a "flight" coming nearer, refused below; a whiteboard and a
-    workbench: no flight)."""
-    rows, cols = np.nonzero(seg_labels == seg_id)
+    workbench: no flight). ``seg_id``: one id, or several looked at as one cloud."""
+    on = seg_labels == seg_id if isinstance(seg_id, int) else np.isin(seg_labels, seg_id)
+    rows, cols = np.nonzero(on)
     if rows.size == 0:
         return Treads()
     box = np.s_[int(rows.min()) : int(rows.max()) + 1, int(cols.min()) : int(cols.max()) + 1]
-    level = level_mask(points_g[box]) & (seg_labels[box] == seg_id)
+    level = level_mask(points_g[box]) & on[box]
     treads = find_treads(points_g[box][level])
     if treads.flight:
         # seen from the floor, a flight's higher treads lie farther from the camera: built-in
         # cupboards on a side wall (real frame pcl_office1, p = 0.91 stairs) gave three
         # "treads" 0.19-0.21 m apart whose centres came 0.43 m nearer, the flights 0.78 and
         # 0.65 m farther (950038, 980056)
-        near, far = (float(np.hypot(*treads.centres_m[k])) for k in (0, -1))
-        if far <= near:
+        if not _climbs_away(treads):
             return Treads(treads.levels_m, treads.centres_m, why="the top tread lies nearer than the first one",
                           riser_m=treads.riser_m)
         return treads

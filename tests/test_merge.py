@@ -220,6 +220,30 @@ def test_a_flights_upper_steps_join_it_one_step_at_a_time():
     assert res2 is not None and res2.new_id[6] == res2.new_id[0] != res2.new_id[7]
 
 
+def test_pieces_given_with_a_flight_join_it_outright():
+    """absorb_into_flights' ``pieces``: a piece whose treads make a flight's with its own
+    joins it though it lies neither beyond it nor is one riser high (a first step seen with
+    the stringers' feet: 0.65 m high, nearer); a flight given as a piece brings its members
+    along; a piece offered nowhere stays."""
+    from semsynth.perception.merge import FLIGHT_GAP_M, absorb_into_flights
+    from semsynth.perception.segment import Segmentation
+
+    upper = _piece(0, 2.3, 2.9, 0.3, 1.0, n=400)
+    foot = _piece(1, 1.9, 2.4, 0.0, 0.65, n=420)  # nearer, on the floor, too tall for a first step
+    step = _piece(2, 2.9 + FLIGHT_GAP_M / 2, 3.3, 1.05, 1.3, n=100)  # beyond upper: joins by _beyond
+    other = _piece(3, 1.9, 2.4, 0.0, 0.65, n=90, x=1.2)  # beside, unlabelled, not given
+    segs = [upper, foot, step, other]
+    seg = Segmentation(np.repeat(np.arange(4, dtype=np.int32), 5).reshape(4, 5), "fast", 4,
+                       np.array([s.n_points for s in segs]))
+    assert absorb_into_flights(seg, segs, flights={0}, candidates={1, 3}) is None  # no rule joins foot
+    res = absorb_into_flights(seg, segs, flights={0}, candidates={2, 3}, pieces={0: (1,)})
+    assert res is not None and res.merged == 2
+    assert res.new_id[0] == res.new_id[1] == res.new_id[2] == 0 != res.new_id[3]
+    # both labelled flights (the foot a flight of its own): one segment
+    res2 = absorb_into_flights(seg, segs, flights={0, 1}, candidates={3}, pieces={0: (1,)})
+    assert res2 is not None and res2.new_id[0] == res2.new_id[1] != res2.new_id[3]
+
+
 def test_a_realsense_flight_in_pieces_is_drawn_whole():
     """Rendered room 970020 (RealSense, 2-4 m): the network is sure of the flight's first
     steps, the noise blurs the treads above them, and the segmentation leaves the upper

@@ -595,12 +595,19 @@ def _regrouped(segmentation: Segmentation, segments: list[SegmentFeatures], grou
     )
 
 
+def footprints_within(a: SegmentFeatures, b: SegmentFeatures, gap_m: float = FLIGHT_GAP_M) -> bool:
+    """The two segments' top-view footprints (convex hulls) come within ``gap_m`` of each
+    other (touching or overlapping: 0)."""
+    return _distance(_Poly.of(_hull(a)), _Poly.of(_hull(b))) <= gap_m
+
+
 def absorb_into_flights(
     segmentation: Segmentation,
     segments: list[SegmentFeatures],
     flights: Iterable[int],
     candidates: Iterable[int],
     thresholds: FeatureThresholds | None = None,
+    pieces: dict[int, Iterable[int]] | None = None,
 ) -> MergeResult | None:
     """Join to each stair flight the pieces of its upper part; None when nothing changes.
 
@@ -614,15 +621,28 @@ def absorb_into_flights(
     furniture at the threshold is an object of its own). A candidate joins when it lies
     beyond a member of the flight and starts above that member's foot (:func:`_beyond`)
     with a top-view gap of at most FLIGHT_GAP_M, as in the merge; the flight grows one step
-    at a time, so a chain of steps joins. Ids are renumbered by size as :class:`Segmentation`
-    promises; ``new_id`` maps every old id."""
+    at a time, so a chain of steps joins. ``pieces``: for a flight id, the ids whose treads
+    make its flight together with its own (the pipeline's flight in pieces: its first step
+    seen apart from the treads above it), joined to it outright, before the rest. Ids are
+    renumbered by size as :class:`Segmentation` promises; ``new_id`` maps every old id."""
     by_id = {s.id: s for s in segments}
     flights = [i for i in flights if i in by_id]
-    free = {i for i in candidates if i in by_id} - set(flights)
-    if not flights or not free:
+    given = {f: [p for p in ps if p in by_id and p != f] for f, ps in (pieces or {}).items() if f in flights}
+    joined_given = {p for ps in given.values() for p in ps}
+    free = {i for i in candidates if i in by_id} - set(flights) - joined_given
+    if not flights or not (free or joined_given):
         return None
-    polys = {i: _Poly.of(_hull(by_id[i])) for i in (*flights, *free)}
+    polys = {i: _Poly.of(_hull(by_id[i])) for i in {*flights, *free, *joined_given}}
     members = {f: [f] for f in flights}
+    owner = {f: f for f in flights}  # the members' key each flight or given piece is in
+    for f, ps in given.items():
+        for p in ps:
+            a, b = owner[f], owner.get(p)
+            if b == a:
+                continue
+            moved = members.pop(b) if b is not None else [p]  # a flight: all of its members
+            members[a].extend(moved)
+            owner.update(dict.fromkeys(moved, a))
     grew = True
     while grew and free:
         grew = False
