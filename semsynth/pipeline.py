@@ -463,7 +463,8 @@ class Pipeline:
 
         A segment the network calls stairs whose treads make a run one riser apart but
         whose nearest tread lies too high over the floor for a flight (find_treads'
-        MAX_FIRST_RISERS) is the upper part of one, or no flight at all. When a segment
+        MAX_FIRST_RISERS), or that holds one tread higher than any first step (_upper_run),
+        is the upper part of one, or no flight at all. When a segment
         beside it (footprints within FLIGHT_GAP_M) reaching lower holds the steps below,
         the two clouds together make the flight: find_treads on their union (or on their
         level pixels, as _level_treads) finds a flight climbing away from the camera whose
@@ -475,7 +476,9 @@ class Pipeline:
         0.46-0.82 m apart), 1140014 (Kinect v2, open risers: the first tread, 0.23 m, with
         the stringers' feet, network put_in p = 0.57; three treads above at p = 1.00), and
         1150050 (Kinect v2, a turning flight: its first treads a flight already, its upper
-        run beside it at p = 0.78, the flight's largest piece)."""
+        run beside it at p = 0.78, the flight's largest piece); then one tread on design
+        seed 970002 (RealSense, dark treads: 0.44 m in the stairs piece, p = 1.00, the first,
+        0.26 m, in a piece beside it). Measured in the README ("A flight in pieces")."""
         out = list(labels)
         stairs = (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)
         for k, (s, lab) in enumerate(zip(segments, labels, strict=True)):
@@ -834,9 +837,13 @@ def _add_stairwells(
 
 def _upper_run(treads: Treads) -> bool:
     """Treads one riser apart (two or more) that are no flight only because the nearest
-    lies too high over the floor (find_treads' MAX_FIRST_RISERS): a flight's upper part."""
-    return (not treads.flight and treads.riser_m is not None and len(treads.levels_m) >= 2
-            and treads.levels_m[0] > MAX_FIRST_RISERS * treads.riser_m)
+    lies too high over the floor (find_treads' MAX_FIRST_RISERS), or one tread higher than
+    any first step (RISER_M[1]): a flight's upper part."""
+    if treads.flight or not treads.levels_m:
+        return False
+    if treads.riser_m is not None and len(treads.levels_m) >= 2:
+        return treads.levels_m[0] > MAX_FIRST_RISERS * treads.riser_m
+    return len(treads.levels_m) == 1 and treads.levels_m[0] > RISER_M[1]
 
 
 def _continues(treads: Treads, lowest_m: float) -> bool:

@@ -295,14 +295,16 @@ def test_a_flight_up_whose_risers_bury_its_treads_is_found_among_its_level_pixel
     assert (frame.instance[res.segmentation.labels == up[0]["id"]] == flight).mean() >= 0.9
 
 
-@pytest.mark.parametrize("room", [(14, 1_140_000), (2, 1_110_000)])
-def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room):
+@pytest.mark.parametrize("room, treads", [((14, 1_140_000), 4), ((2, 1_110_000), 4), ((2, 970_000), 2)])
+def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room, treads):
     """Rendered rooms 1140014 (Kinect v2, open risers) and 1110002 (RealSense, behind a
     toilet): the flight's first tread lies in one piece (with the stringers' feet), the
     treads above it in another, which the network calls stairs at p >= 0.99 but whose
-    nearest tread is 2.3-2.5 risers off the floor; alone neither is a flight, together they
-    are (Pipeline._flights_in_pieces), one segment labelled stairs_up on the flight, the
-    stairs piece's prediction kept; without the merge both pieces are stairs_up."""
+    nearest tread is 2.3-2.5 risers off the floor; 970002 (RealSense, dark treads): one
+    tread, 0.44 m up, in the stairs piece, the first (0.26 m) in a piece beside it. Alone
+    neither is a flight, together they are (Pipeline._flights_in_pieces), one segment
+    labelled stairs_up on the flight, the stairs piece's prediction kept; without the merge
+    both pieces are stairs_up."""
     from conftest import benchmark_module
 
     _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(*room)
@@ -313,7 +315,7 @@ def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room):
               if (frame.instance[res.segmentation.labels == s["id"]] == k).mean() > 0.5]
         up = [s for s in on if s["label"] == "stairs_up"]
         largest = max(on, key=lambda s: s["n_points"])
-        assert largest["label"] == "stairs_up" and largest["treads"] >= 4
+        assert largest["label"] == "stairs_up" and largest["treads"] >= treads
         if merge:
             assert len(up) == 1 and up[0]["raw_label"] == "stairs" and up[0]["prob"] >= 0.99
         else:
