@@ -298,6 +298,9 @@ class Pipeline:
         placements: list[Placement] = []
         if pose is None:
             warnings.append("no ground found: the camera pose is unknown, so nothing can be placed")
+            hint = _depth_scale_hint(depth_m, self.depth_scale, self.ground_params.z_min_m, self.ground_params.z_max_m)
+            if hint and isinstance(depth, (str, Path)) and Path(depth).suffix.lower() == ".png":
+                warnings.append(hint)  # a .npy frame or an array is in metres: no scale to ask about
             pins = device_levels(blank_frame(self.device), self.device)
             lap("segment")
         else:
@@ -833,6 +836,22 @@ def _add_stairwells(
         return segmentation, {}
     return Segmentation(labels, segmentation.method, nseg, None if sizes is None else np.asarray(sizes),
                         segmentation.apart_ids), found
+
+
+def _depth_scale_hint(depth_m: np.ndarray, depth_scale: float, z_min_m: float, z_max_m: float) -> str | None:
+    """Where no floor was found in a PNG frame: a line asking about the depth scale when its
+    median reading lies outside the pass-through range (the paper's 0.8-4.0 m). The usual
+    cause is a wrong scale: a TUM frame (5,000 units a metre) read as millimetres comes out
+    5 x too far, a millimetre frame given --depth-scale 5000 5 x too near (the real frame
+    tum_open3d read both ways: median 2.42 m right, 0.48 m at 5000)."""
+    read = depth_m[np.isfinite(depth_m)]
+    if read.size == 0:
+        return None
+    median = float(np.median(read))
+    if z_min_m <= median <= z_max_m:
+        return None
+    return (f"the median reading is {median:.2f} m, outside the {z_min_m:g}-{z_max_m:g} m range: is the depth "
+            f"scale right ({depth_scale:g} PNG units a metre; --depth-scale 1000 for millimetres, 5000 for TUM)?")
 
 
 def _upper_run(treads: Treads) -> bool:

@@ -339,3 +339,22 @@ def test_freed_memory_is_kept_for_the_next_frame(monkeypatch):
         pipe.run(depth)
     # without it: ~1,900-2,800 faults a frame on the real Kinect frame (a VGA plane alone is 300 pages)
     assert (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 3 < 300
+
+
+def test_a_wrong_depth_scale_is_asked_about_where_no_floor_is_found():
+    """The real TUM frame (millimetres, as ../shared stores it) read with TUM's 5,000 units a
+    metre comes out 5 x too near: no floor, and one line asking about the scale; read right,
+    the floor is found and nothing is asked; a .npy frame (metres) is never asked about."""
+    from conftest import SHARED, skip_or_fail_without
+
+    folder = SHARED / "data" / "real" / "tum_open3d"
+    skip_or_fail_without(folder)
+    cam = Camera.from_yaml(folder / "camera.yaml")
+    wrong = Pipeline(camera=cam, classifier=None, depth_scale=5000).run(folder / "depth.png")
+    asked = [w for w in wrong.scene["warnings"] if "depth scale" in w]
+    assert wrong.ground.pose is None and len(asked) == 1 and "0.48 m" in asked[0]
+    right = Pipeline(camera=cam, classifier=None).run(folder / "depth.png")
+    assert right.ground.pose is not None and not any("depth scale" in w for w in right.scene["warnings"])
+    near = np.where(np.isfinite(right.depth), right.depth / 5, np.nan)
+    as_array = Pipeline(camera=cam, classifier=None).run(near)
+    assert as_array.ground.pose is None and not any("depth scale" in w for w in as_array.scene["warnings"])
