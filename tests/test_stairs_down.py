@@ -98,6 +98,45 @@ def test_row_smoothing_leaves_flying_pixels_out():
     assert np.isnan(out[0, 7]).all()
 
 
+def _smooth_rows_plain(points: np.ndarray, width: int, band: float = 0.05) -> np.ndarray:
+    """smooth_rows as first written (isfinite(...).all, astype copies, a masked NaN write)."""
+    finite = np.isfinite(points).all(axis=-1)
+    planes = [np.where(finite, points[..., c], 0.0).astype(np.float32) for c in range(3)]
+    y = np.where(finite, planes[1], np.float32(np.inf))
+    totals = [p.copy() for p in planes]
+    count = finite.astype(np.float32)
+    for k in range(1, min(width // 2, points.shape[1] - 1) + 1):
+        with np.errstate(invalid="ignore"):
+            ok = (np.abs(y[:, k:] - y[:, :-k]) <= band).astype(np.float32)
+        for total, plane in zip(totals, planes, strict=True):
+            total[:, :-k] += plane[:, k:] * ok
+            total[:, k:] += plane[:, :-k] * ok
+        count[:, :-k] += ok
+        count[:, k:] += ok
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.stack([t / count for t in totals], axis=-1)
+    out[~finite] = np.nan
+    return out
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_smooth_rows_same_bits_as_plain_form(dtype):
+    """The faster smooth_rows gives the plain form's float32 bits: a noisy strided box of a
+    cloud with missing readings (a NaN in any one coordinate), flying pixels and a row
+    narrower than the smoothing width."""
+    rng = np.random.default_rng(7)
+    cloud = rng.normal(0.0, 0.4, (60, 80, 3)).astype(dtype)
+    cloud[..., 1] = np.round(cloud[..., 1] * 4) / 4 + rng.normal(0, 0.02, (60, 80))
+    for c in range(3):
+        cloud[..., c][rng.random((60, 80)) < 0.05] = np.nan
+    cloud[rng.random((60, 80)) < 0.02, 1] = np.inf
+    for box in (cloud[5:50, 3:70], cloud[:, :3], cloud):
+        for width in (9, 5, 1):
+            want, got = _smooth_rows_plain(box, width), smooth_rows(box, width)
+            assert got.dtype == want.dtype == np.float32 and got.shape == want.shape
+            assert np.array_equal(got.view(np.uint32), want.view(np.uint32))
+
+
 @pytest.mark.parametrize("seed", [3, 6, 9])
 def test_a_flight_with_handrails_has_its_treads(seed):
     """A straight open flight with handrails both sides (the style rendered room 950044's

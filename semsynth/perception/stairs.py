@@ -260,10 +260,16 @@ def smooth_rows(points: np.ndarray, width: int, band: float = SMOOTH_BAND_M) -> 
     its row whose height lies within ``band`` of its own: one surface's, not a flying
     pixel's (a plain mean over the row carried them into the three-row treads of rendered
     room 960004, Kinect v2, and lost its flight; see SMOOTH_BAND_M). NaN where the point
-    itself has none (no reading stays no reading)."""
-    finite = np.isfinite(points).all(axis=-1)
+    itself has none (no reading stays no reading).
+
+    The finite test per coordinate, the planes without a second copy and the NaNs written
+    by copyto, not ``isfinite(points).all(axis=-1)`` (a reduction over an axis of three),
+    astype copies and a boolean-mask assignment: the same float32 bits, 1.35-1.6 x faster
+    (A/B thread time on the three level_mask boxes of the real Kinect chair frame, 445 x
+    392 to 465 x 512: 71.5 -> 53 ms for the three)."""
+    finite = np.isfinite(points[..., 0]) & np.isfinite(points[..., 1]) & np.isfinite(points[..., 2])
     # one contiguous (H, W) plane per coordinate, zero where there is no reading
-    planes = [np.where(finite, points[..., c], 0.0).astype(np.float32) for c in range(3)]
+    planes = [np.where(finite, points[..., c], np.float32(0.0)).astype(np.float32, copy=False) for c in range(3)]
     y = np.where(finite, planes[1], np.float32(np.inf))  # no reading: never within the band
     totals = [p.copy() for p in planes]  # the point itself (offset 0)
     count = finite.astype(np.float32)
@@ -277,9 +283,11 @@ def smooth_rows(points: np.ndarray, width: int, band: float = SMOOTH_BAND_M) -> 
             total[:, k:] += plane[:, :-k] * ok
         count[:, :-k] += ok
         count[:, k:] += ok
+    out = np.empty((*points.shape[:2], 3), dtype=np.float32)
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = np.stack([t / count for t in totals], axis=-1)
-    out[~finite] = np.nan
+        for c, total in enumerate(totals):
+            np.divide(total, count, out=out[..., c])
+    np.copyto(out, np.float32(np.nan), where=~finite[..., None])
     return out
 
 
