@@ -495,7 +495,12 @@ class Pipeline:
             if not near:
                 continue
             treads, relevel = seen[k]
-            if not _upper_run(treads) and not relevel:
+            # the level pixels (a pass over the segment's box: ~10-20 ms for a wall-sized one)
+            # only where the network is sure of stairs, as for _level_treads above: on the real
+            # Kinect frame a curtain the network calls stairs at p = 0.79 cost 55 ms a frame in
+            # three such passes and made no flight
+            sure = r.prob >= self.prob_threshold
+            if not _upper_run(treads) and not relevel and sure:
                 treads = _level_treads(*grid, s.id)
             if not _upper_run(treads):
                 continue
@@ -504,7 +509,7 @@ class Pipeline:
             for j in sorted(near, key=lambda j: -segments[j].n_points):
                 n = segments[j]
                 both = find_treads(np.concatenate([s.points, n.points]))
-                if not _continues(both, lowest):
+                if not _continues(both, lowest) and sure:
                     both = _level_treads(*grid, (s.id, n.id))
                 if not _continues(both, lowest):
                     continue
