@@ -320,3 +320,25 @@ def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room, treads):
             assert len(up) == 1 and up[0]["raw_label"] == "stairs" and up[0]["prob"] >= 0.99
         else:
             assert len(up) >= 2
+
+
+def test_an_unsure_stairs_answer_is_not_looked_at_among_its_level_pixels(real_depth_path, monkeypatch):
+    """The level pixels of a segment (pipeline._level_treads, a pass over its box) are read
+    only where the network is sure of stairs: on the real Kinect chair frame the curtain,
+    stairs at p = 0.79 with pieces beside it, took three such passes (55 ms a frame) as the
+    upper part of a flight in pieces, and made none."""
+    import semsynth.pipeline as pipeline_mod
+
+    calls: list[object] = []
+    real = pipeline_mod._level_treads
+
+    def counted(points_g, seg_labels, seg_id):
+        calls.append(seg_id)
+        return real(points_g, seg_labels, seg_id)
+
+    monkeypatch.setattr(pipeline_mod, "_level_treads", counted)
+    res = Pipeline(camera=CAM).run(real_depth_path)
+    unsure = [lab for lab in res.labels if lab.prediction is not None and lab.prediction.label.value == "stairs"
+              and lab.prediction.prob < 0.85]
+    assert unsure  # the frame holds such a segment, or the test would prove nothing
+    assert calls == [] and not any(lab.label is not None and "stairs" in lab.label.value for lab in res.labels)
