@@ -98,43 +98,42 @@ def test_row_smoothing_leaves_flying_pixels_out():
     assert np.isnan(out[0, 7]).all()
 
 
-def _smooth_rows_plain(points: np.ndarray, width: int, band: float = 0.05) -> np.ndarray:
-    """smooth_rows as first written (isfinite(...).all, astype copies, a masked NaN write)."""
-    finite = np.isfinite(points).all(axis=-1)
-    planes = [np.where(finite, points[..., c], 0.0).astype(np.float32) for c in range(3)]
-    y = np.where(finite, planes[1], np.float32(np.inf))
-    totals = [p.copy() for p in planes]
-    count = finite.astype(np.float32)
-    for k in range(1, min(width // 2, points.shape[1] - 1) + 1):
-        with np.errstate(invalid="ignore"):
-            ok = (np.abs(y[:, k:] - y[:, :-k]) <= band).astype(np.float32)
-        for total, plane in zip(totals, planes, strict=True):
-            total[:, :-k] += plane[:, k:] * ok
-            total[:, k:] += plane[:, :-k] * ok
-        count[:, :-k] += ok
-        count[:, k:] += ok
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = np.stack([t / count for t in totals], axis=-1)
-    out[~finite] = np.nan
+def _smooth_rows_brute(points: np.ndarray, width: int, band: float = 0.05) -> np.ndarray:
+    """smooth_rows by its definition, one pixel at a time: the mean of the points within
+    width // 2 columns in its row whose height lies within ``band`` of its own (itself
+    included), NaN where the point has no reading (any coordinate not finite)."""
+    h, w, _ = points.shape
+    pts = points.astype(np.float64)
+    out = np.full((h, w, 3), np.nan)
+    r = width // 2
+    for i in range(h):
+        for j in range(w):
+            if not np.isfinite(pts[i, j]).all():
+                continue
+            near = [pts[i, c] for c in range(max(0, j - r), min(w, j + r + 1))
+                    if np.isfinite(pts[i, c]).all() and abs(pts[i, c, 1] - pts[i, j, 1]) <= band]
+            out[i, j] = np.mean(near, axis=0)
     return out
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_smooth_rows_same_bits_as_plain_form(dtype):
-    """The faster smooth_rows gives the plain form's float32 bits: a noisy strided box of a
-    cloud with missing readings (a NaN in any one coordinate), flying pixels and a row
-    narrower than the smoothing width."""
+def test_smooth_rows_is_the_banded_row_mean(dtype):
+    """smooth_rows against its definition computed pixel by pixel: a noisy strided box of a
+    cloud with missing readings (a NaN in any one coordinate), flying pixels (inf) and a
+    row narrower than the smoothing width."""
     rng = np.random.default_rng(7)
-    cloud = rng.normal(0.0, 0.4, (60, 80, 3)).astype(dtype)
-    cloud[..., 1] = np.round(cloud[..., 1] * 4) / 4 + rng.normal(0, 0.02, (60, 80))
+    cloud = rng.normal(0.0, 0.4, (24, 30, 3)).astype(dtype)
+    cloud[..., 1] = np.round(cloud[..., 1] * 4) / 4 + rng.normal(0, 0.02, (24, 30))
     for c in range(3):
-        cloud[..., c][rng.random((60, 80)) < 0.05] = np.nan
-    cloud[rng.random((60, 80)) < 0.02, 1] = np.inf
-    for box in (cloud[5:50, 3:70], cloud[:, :3], cloud):
+        cloud[..., c][rng.random((24, 30)) < 0.05] = np.nan
+    cloud[rng.random((24, 30)) < 0.02, 1] = np.inf
+    for box in (cloud[5:20, 3:27], cloud[:, :3], cloud):
         for width in (9, 5, 1):
-            want, got = _smooth_rows_plain(box, width), smooth_rows(box, width)
-            assert got.dtype == want.dtype == np.float32 and got.shape == want.shape
-            assert np.array_equal(got.view(np.uint32), want.view(np.uint32))
+            got, want = smooth_rows(box, width), _smooth_rows_brute(box, width)
+            assert got.dtype == np.float32 and got.shape == want.shape
+            np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+            np.testing.assert_allclose(got, want, atol=2e-6, equal_nan=True)
+            assert np.isfinite(got).any()
 
 
 @pytest.mark.parametrize("seed", [3, 6, 9])
