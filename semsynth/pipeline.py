@@ -497,8 +497,8 @@ class Pipeline:
             treads, relevel = seen[k]
             # the level pixels (a pass over the segment's box: ~10-20 ms for a wall-sized one)
             # only where the network is sure of stairs, as for _level_treads above: on the real
-            # Kinect frame a curtain the network calls stairs at p = 0.79 cost 55 ms a frame in
-            # three such passes and made no flight
+            # Kinect frame the wall and curtain behind the chair (stairs at p = 0.79) cost 55 ms
+            # a frame in three such passes and made no flight
             sure = r.prob >= self.prob_threshold
             if not _upper_run(treads) and not relevel and sure:
                 treads = _level_treads(*grid, s.id)

@@ -324,8 +324,8 @@ def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room, treads):
 
 def test_an_unsure_stairs_answer_is_not_looked_at_among_its_level_pixels(real_depth_path, monkeypatch):
     """The level pixels of a segment (pipeline._level_treads, a pass over its box) are read
-    only where the network is sure of stairs: on the real Kinect chair frame the curtain,
-    stairs at p = 0.79 with pieces beside it, took three such passes (55 ms a frame) as the
+    only where the network is sure of stairs: on the real Kinect chair frame the wall and
+    curtain behind the chair (segment 0, 1.67 m tall, 2.5 m off), stairs at p = 0.79 with pieces beside it, took three such passes (55 ms a frame) as the
     upper part of a flight in pieces, and made none."""
     import semsynth.pipeline as pipeline_mod
 
