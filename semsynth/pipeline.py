@@ -479,7 +479,8 @@ class Pipeline:
         0.46-0.82 m apart), 1140014 (Kinect v2, open risers: the first tread, 0.23 m, with
         the stringers' feet, network put_in p = 0.57; three treads above at p = 1.00), and
         1150050 (Kinect v2, a turning flight: its first treads a flight already, its upper
-        run beside it at p = 0.78, the flight's largest piece); then one tread on design
+        run beside it at p = 0.78, the flight's largest piece: the level pixels of a piece the
+        network is unsure of are read only beside a flight already drawn); then one tread on design
         seed 970002 (RealSense, dark treads: 0.44 m in the stairs piece, p = 1.00, the first,
         0.26 m, in a piece beside it). Measured in the README ("A flight in pieces")."""
         out = list(labels)
@@ -496,11 +497,13 @@ class Pipeline:
                 continue
             treads, relevel = seen[k]
             # the level pixels (a pass over the segment's box: ~10-20 ms for a wall-sized one)
-            # only where the network is sure of stairs, as for _level_treads above: on the real
-            # Kinect frame the wall and curtain behind the chair (stairs at p = 0.79) cost 55 ms
-            # a frame in three such passes and made no flight
+            # only where the network is sure of stairs, as for _level_treads above, or beside
+            # a flight already drawn (its first treads seen, the network sure of them): on the
+            # real Kinect frame the wall and curtain behind the chair (stairs at p = 0.79, no
+            # flight on the frame) cost 55 ms a frame in three such passes and made no flight
+            flight = {j for j in near if out[j].label == SemanticClass.STAIRS_UP}
             sure = r.prob >= self.prob_threshold
-            if not _upper_run(treads) and not relevel and sure:
+            if not _upper_run(treads) and not relevel and (sure or flight):
                 treads = _level_treads(*grid, s.id)
             if not _upper_run(treads):
                 continue
@@ -509,7 +512,7 @@ class Pipeline:
             for j in sorted(near, key=lambda j: -segments[j].n_points):
                 n = segments[j]
                 both = find_treads(np.concatenate([s.points, n.points]))
-                if not _continues(both, lowest) and sure:
+                if not _continues(both, lowest) and (sure or j in flight):
                     both = _level_treads(*grid, (s.id, n.id))
                 if not _continues(both, lowest):
                     continue

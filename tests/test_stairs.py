@@ -295,8 +295,9 @@ def test_a_flight_up_whose_risers_bury_its_treads_is_found_among_its_level_pixel
     assert (frame.instance[res.segmentation.labels == up[0]["id"]] == flight).mean() >= 0.9
 
 
-@pytest.mark.parametrize("room, treads", [((14, 1_140_000), 4), ((2, 1_110_000), 4), ((2, 970_000), 2)])
-def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room, treads):
+@pytest.mark.parametrize("room, treads, prob", [
+    ((14, 1_140_000), 4, 0.99), ((2, 1_110_000), 4, 0.99), ((2, 970_000), 2, 0.99), ((50, 1_150_000), 2, 0.85)])
+def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room, treads, prob):
     """Rendered rooms 1140014 (Kinect v2, open risers) and 1110002 (RealSense, behind a
     toilet): the flight's first tread lies in one piece (with the stringers' feet), the
     treads above it in another, which the network calls stairs at p >= 0.99 but whose
@@ -304,7 +305,10 @@ def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room, treads):
     tread, 0.44 m up, in the stairs piece, the first (0.26 m) in a piece beside it. Alone
     neither is a flight, together they are (Pipeline._flights_in_pieces), one segment
     labelled stairs_up on the flight, the stairs piece's prediction kept; without the merge
-    both pieces are stairs_up."""
+    both pieces are stairs_up. 1150050 (Kinect v2, a turning flight): the first treads are
+    a flight already (p = 0.90), the upper run beside it, the flight's largest piece, is
+    stairs at p = 0.78 only: its level pixels are read because the flight beside it is
+    drawn, and the joined flight keeps the surer prediction."""
     from conftest import benchmark_module
 
     _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(*room)
@@ -317,7 +321,7 @@ def test_a_flight_whose_first_step_is_another_piece_is_one_flight(room, treads):
         largest = max(on, key=lambda s: s["n_points"])
         assert largest["label"] == "stairs_up" and largest["treads"] >= treads
         if merge:
-            assert len(up) == 1 and up[0]["raw_label"] == "stairs" and up[0]["prob"] >= 0.99
+            assert len(up) == 1 and up[0]["raw_label"] == "stairs" and up[0]["prob"] >= prob
         else:
             assert len(up) >= 2
 
