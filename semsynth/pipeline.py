@@ -78,6 +78,18 @@ PROB_THRESHOLD = 0.85
 # down (one Kinect-noise sigma at 4 m is 23 mm; a stair riser is at least 100 mm).
 DROP_BELOW_M = 0.05
 
+# Treads alone make a segment stairs, where the network answers another class under the
+# threshold, only when it gives stairs at least this probability. Measured on 2,100
+# rendered rooms (benchmarks/real_frames.py's rendered_room, seeds 910000, 920000,
+# 940000-980000 and 1100000-1370000, 60 each) and the 8 real frames: treads alone made
+# three flights of furniture, the network unsure (a bench's seat over its panel ends,
+# 1170039; a chair, 1190011; a toilet, 1230031: p(stairs) 0.011, 0.036, 0.001), and three of
+# true flights (1210014, 1260056 and the real kv2_stairs_0000: 0.24, 0.33, 0.19). 0.08 is
+# the geometric middle of 0.036 and 0.19; no other flight was labelled on that path. Then,
+# on fresh seeds 1380000-1420000: a fourth (a night stand, 1400025, RealSense: 0.035) no
+# longer drawn as stairs, nothing else changed.
+TREADS_MIN_STAIRS_P = 0.08
+
 
 # Frames are processed at every step-th pixel, the step that brings them nearest this many
 # pixels (see Pipeline.__init__): VGA, the Kinect v1 depth resolution the stages'
@@ -381,10 +393,12 @@ class Pipeline:
 
         Stairs first: a segment whose treads make a flight (:func:`find_treads`) is stairs
         when the network says so at any probability, or is unsure of everything else
-        (under the threshold); a stairwell found below the floor (``stairwells``) is
-        stairs going down. No other rule hides a flight. A stairs answer without two
-        treads one riser apart is not drawn: a phantom stair misleads a walker as much as a
-        missed one (the network called a whiteboard and a cupboard wall stairs at p >= 0.9).
+        (under the threshold) and gives stairs some weight (TREADS_MIN_STAIRS_P: a bench's
+        seat over its panel ends, a chair and a toilet made "flights" with p(stairs) <= 0.04);
+        a stairwell found below the floor (``stairwells``) is stairs going down. No rule
+        hides a flight the network calls stairs. A stairs answer without two treads one
+        riser apart is not drawn: a phantom stair misleads a walker as much as a missed one
+        (the network called a whiteboard and a cupboard wall stairs at p >= 0.9).
 
         A stairs answer the treads contradict is read as the network's best other class
         given that it is not stairs: p(c) / (1 - p(stairs)), Bayes' rule with the tread test
@@ -565,7 +579,8 @@ class Pipeline:
         if r is None:  # a classifier that gave no answer for it
             return None, "no_classifier"
         sure = r.prob >= self.prob_threshold
-        if treads.flight and (r.label == SemanticClass.STAIRS or not sure):
+        stairs_p = r.probs.get(SemanticClass.STAIRS, 0.0)
+        if treads.flight and (r.label == SemanticClass.STAIRS or not sure and stairs_p >= TREADS_MIN_STAIRS_P):
             return SemanticClass.STAIRS, None
         if r.label == SemanticClass.OTHER:  # a model with the other output: never drawn, sure or not
             return None, "other"

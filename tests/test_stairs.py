@@ -346,3 +346,25 @@ def test_an_unsure_stairs_answer_is_not_looked_at_among_its_level_pixels(real_de
               and lab.prediction.prob < 0.85]
     assert unsure  # the frame holds such a segment, or the test would prove nothing
     assert calls == [] and not any(lab.label is not None and "stairs" in lab.label.value for lab in res.labels)
+
+
+@pytest.mark.parametrize("room", [(39, 1_170_000), (11, 1_190_000), (25, 1_400_000)])
+def test_treads_alone_do_not_make_stairs_where_the_network_all_but_rules_them_out(room, monkeypatch):
+    """Rendered rooms 1170039 (a bench: its seat over its panel ends), 1190011 (a chair) and
+    1400025 (a night stand, RealSense): find_treads makes a flight of two "treads", the
+    network is unsure of its best class and gives stairs p <= 0.04. Without
+    TREADS_MIN_STAIRS_P each frame, which has no stairs, shows a stairs label."""
+    from conftest import benchmark_module
+
+    import semsynth.pipeline as pipeline_mod
+
+    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(*room)
+    assert not any(str(o.kind).startswith("stairs") for o in frame.objects)
+
+    def stairs_labels() -> list[str]:
+        res = Pipeline(camera=cam).run(frame.depth)
+        return [s["label"] for s in res.scene["segments"] if s["label"] and s["label"].startswith("stairs")]
+
+    assert stairs_labels() == []
+    monkeypatch.setattr(pipeline_mod, "TREADS_MIN_STAIRS_P", 0.0)
+    assert stairs_labels() != []  # the frame holds such a "flight", or the test would prove nothing
