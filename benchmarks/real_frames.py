@@ -172,9 +172,18 @@ def rendered_rooms(n: int, seed0: int = 910_000, styles: str = "held_out"):
     """Held-out rendered rooms: (name, depth, RenderedFrame, scene spec), a third with stairs.
 
     ``styles``: the furniture style split (semsynth.sim.scene.STYLE_SPLITS); benchmarks/fusion_head.py
-    draws its training and validation scenes from the same generator in other splits and seeds."""
+    draws its training and validation scenes from the same generator in other splits and seeds.
+
+    A frame without one reading is left out, with a line on stderr: the camera stands closer
+    to a piece than the sensor's range (room 1320039: a wardrobe's side 0.17 m ahead fills the
+    view), nothing is there to score, and the pipeline refuses such a frame (InputError)."""
     for i in range(n):
-        yield rendered_room(i, seed0, styles)
+        room = rendered_room(i, seed0, styles)
+        if not np.isfinite(room[3].depth).any():
+            print(f"{room[0]}: left out, the frame has no reading (the camera faces a piece nearer than "
+                  "the sensor's range)", file=sys.stderr)
+            continue
+        yield room
 
 
 def rendered_room(i: int, seed0: int = 910_000, styles: str = "held_out"):

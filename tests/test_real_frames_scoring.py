@@ -78,3 +78,14 @@ def test_stairs_false_alarms_and_what_a_lower_threshold_could_gain():
     assert (t["stairs_flights"], t["stairs_labelled_right"]) == (1, 0)
     assert t["below_threshold_best_right"] == 2  # the chair called sit and the flight called stairs
     assert summary["unlabelled_why"] == {"below_threshold": 3, "not_found": 1}
+
+
+def test_a_rendered_frame_without_one_reading_is_left_out_with_a_line(capsys):
+    """Room 1320039: a wardrobe's side 0.17 m ahead fills the Kinect v1's view, nearer than its
+    range: no reading at all, which the pipeline refuses (InputError), so there is nothing to
+    score; the benchmark's rooms leave it out and say so, and go on."""
+    name, _, _, frame, _ = rf.rendered_room(3, 1_320_036)
+    assert name == "furniture_1320039_kinect1" and not np.isfinite(frame.depth).any()
+    names = [room[0] for room in rf.rendered_rooms(4, 1_320_036)]
+    assert len(names) == 3 and name not in names
+    assert f"{name}: left out, the frame has no reading" in capsys.readouterr().err
