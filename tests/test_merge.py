@@ -290,11 +290,14 @@ def test_a_flat_board_on_a_cabinets_top_joins_it_and_one_half_off_does_not():
     """On a top (merge._on_top): a flat piece (not a tiny upright part) lying within another's
     footprint on its top, a bookshelf's crown board seen apart from its body, joins it; the
     same board lying half beyond the body is no part of it."""
-    from semsynth.perception.merge import merge_pieces
+    from semsynth.perception.merge import FRAGMENT_PX, merge_pieces
 
     body = _box_cloud((-0.4, 0.0, 2.0), (0.4, 1.2, 2.4))
     for x0, joins in ((-0.15, True), (0.25, False)):
-        board = _box_cloud((x0, 1.22, 2.05), (x0 + 0.3, 1.25, 2.25))
+        # 1 cm apart: a segment of segment()'s min_pixels or more (fewer by a larger piece is
+        # a fragment, dropped: merge.FRAGMENT_PX)
+        board = _box_cloud((x0, 1.22, 2.05), (x0 + 0.3, 1.25, 2.25), step=0.01)
+        assert len(board) >= FRAGMENT_PX
         seg, feats = _pieces(body, board)
         res = merge_pieces(seg, feats)
         assert (res is not None and res.merged == 1) is joins
@@ -314,3 +317,22 @@ def test_a_hutch_touching_a_dressers_top_joins_it_and_a_box_beside_it_does_not()
         seg, feats = _pieces(dresser, other)
         res = merge_pieces(seg, feats)
         assert (res is not None and res.merged == 1) is joins
+
+
+def test_a_fragment_by_a_larger_piece_is_dropped_and_one_standing_apart_is_kept():
+    """A piece under segment()'s min_pixels (kept there for its surface, far away) within
+    FRAGMENT_GAP_M of a larger piece is a fragment of it, dropped as the pixel minimum drops
+    it; one farther from every larger piece is an object of its own (a stool at 3.5 m)."""
+    from semsynth.perception.merge import FRAGMENT_GAP_M, FRAGMENT_PX, merge_pieces
+
+    table = _box_cloud((-0.4, 0.0, 3.4), (0.4, 0.75, 4.0))
+    for gap, dropped in ((0.1, True), (FRAGMENT_GAP_M + 0.1, False)):
+        x0 = 0.4 + gap
+        stool = _box_cloud((x0, 0.0, 3.5), (x0 + 0.3, 0.45, 3.8), step=0.03)
+        assert len(stool) < FRAGMENT_PX < len(table)
+        seg, feats = _pieces(table, stool)
+        res = merge_pieces(seg, feats)
+        if dropped:
+            assert res is not None and res.dropped == 1 and res.merged == 0 and list(res.new_id) == [0, -1]
+        else:
+            assert res is None  # nothing joined, nothing dropped

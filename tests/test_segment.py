@@ -87,7 +87,12 @@ def test_dbscan_and_fast_agree_on_sim_rooms(seed):
     assert fast.method == "fast" and db.method == "dbscan"
     sizes = np.bincount(fast.labels.ravel() + 1)[1:]
     assert sizes.size == fast.n_segments and (np.diff(sizes) <= 0).all()
-    assert (sizes >= segment.SegmentParams().min_pixels).all()
+    params = segment.SegmentParams()
+    assert (sizes >= params.min_far_pixels).all()
+    for k in np.nonzero(sizes < params.min_pixels)[0]:  # kept for their surface: far away
+        xz = pg[fast.labels == k][:, [0, 2]]
+        surface = float(np.sum(xz[:, 0] ** 2 + xz[:, 1] ** 2)) / params.focal_px**2
+        assert surface >= 0.95 * params.min_area_m2, (k, sizes[k], surface)  # blocks' means, not pixels
     agree = segment.agreement(db.labels, fast.labels)
     # Measured here on all 16 noisy room frames (4 seeds x 4 poses): ARI where both label a
     # pixel median 1.000, worst 0.983; matched IoU median 0.991, worst 0.894; plain ARI

@@ -32,7 +32,7 @@ their own;
 
 and drops *floor remnants*: segments whose height (their 90th percentile above the floor)
 is under ``MIN_OBJECT_HEIGHT_M``, what stays of the floor after the ground stage at a
-plane fit's edge. Stairwells (segments below the floor made of treads) are kept apart.
+plane fit's edge, and *fragments*: pieces under ``FRAGMENT_PX`` pixels near a larger one. Stairwells (segments below the floor made of treads) are kept apart.
 Rendered rooms with instance truth (benchmarks/real_frames.py) measure what it does.
 """
 
@@ -46,7 +46,7 @@ import numpy as np
 
 from semsynth.perception.features import FeatureThresholds, SegmentFeatures, footprint, size_class
 from semsynth.perception.quantile import median, percentile
-from semsynth.perception.segment import Segmentation
+from semsynth.perception.segment import Segmentation, SegmentParams
 from semsynth.perception.stairs import RISER_M, find_treads
 
 # Half of the smaller footprint inside the larger: less is two objects side by side whose
@@ -117,6 +117,15 @@ FLIGHT_GAP_M = 0.25
 # Lower than this is floor: the raw mode's floor-clutter height (synthesis.raw_pins: 5 cm),
 # twice the Kinect v1 sigma at 4 m (23 mm).
 MIN_OBJECT_HEIGHT_M = 0.05
+# A fragment: a piece of fewer pixels than segment()'s min_pixels (kept there for its surface,
+# far away: SegmentParams.min_area_m2) within FRAGMENT_GAP_M of a larger piece (top view) is
+# dropped, as that minimum alone drops it; apart from all larger pieces it is an object of
+# its own (a stool at 3.5 m). Measured on rendered rooms 920000 and 970000 (60
+# each): of such pieces, 19 of the 21 on an object another piece holds lay 0.00-0.25 m from
+# a larger piece of the same object (a leg, a toilet's tank, a shelf's end), the objects
+# they alone found 0.33 m or more from any larger piece. 0.25 m is FLIGHT_GAP_M, a tread.
+FRAGMENT_PX = SegmentParams().min_pixels
+FRAGMENT_GAP_M = 0.25
 
 
 @dataclass(frozen=True)
@@ -128,7 +137,7 @@ class MergeResult:
     segments: list[SegmentFeatures]
     new_id: np.ndarray
     merged: int  # pieces joined to another
-    dropped: int  # floor remnants removed
+    dropped: int  # floor remnants and fragments removed
 
 
 def join_features(parts: list[SegmentFeatures], new_id: int, t: FeatureThresholds) -> SegmentFeatures:
@@ -440,6 +449,31 @@ def relabel(labels: np.ndarray, new_id: np.ndarray) -> np.ndarray:
     return np.concatenate([new_id, [-1]]).astype(np.int32).take(labels)
 
 
+def _fragments(live: list[SegmentFeatures], hulls: dict[int, np.ndarray]) -> set[int]:
+    """The ids of the pieces under FRAGMENT_PX pixels within FRAGMENT_GAP_M of a larger one."""
+    small = [s for s in live if s.n_points < FRAGMENT_PX and len(hulls[s.id])]
+    if not small:
+        return set()
+    out = set()
+    for s in small:
+        poly = None
+        lo, hi = hulls[s.id].min(axis=0), hulls[s.id].max(axis=0)
+        for o in live:
+            h = hulls[o.id]
+            if o.n_points <= s.n_points or not len(h):
+                continue
+            olo, ohi = h.min(axis=0), h.max(axis=0)
+            box_gap = float(np.hypot(max(lo[0] - ohi[0], olo[0] - hi[0], 0.0), max(lo[1] - ohi[1], olo[1] - hi[1], 0.0)))
+            if box_gap > FRAGMENT_GAP_M:  # a lower bound of the footprints' gap
+                continue
+            if poly is None:
+                poly = _Poly.of(hulls[s.id])
+            if _distance(poly, _Poly.of(h)) <= FRAGMENT_GAP_M:
+                out.add(s.id)
+                break
+    return out
+
+
 def merge_pieces(
     segmentation: Segmentation,
     segments: list[SegmentFeatures],
@@ -464,6 +498,10 @@ def merge_pieces(
     drop = {s.id for s in segments if s.id not in keep and s.height_m < MIN_OBJECT_HEIGHT_M}
     live = [s for s in segments if s.id not in keep and s.id not in drop]
     hulls = {s.id: _hull(s) for s in live}
+    fragments = _fragments(live, hulls)
+    if fragments:
+        drop |= fragments
+        live = [s for s in live if s.id not in fragments]
     areas = {s.id: _area(hulls[s.id]) for s in live}
     merged = 0
     # each piece, smallest last, joins the larger piece it overlaps most (then the nearest)

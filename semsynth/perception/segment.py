@@ -54,10 +54,21 @@ class SegmentParams:
     # a block holds points at most ~block * 7 mm apart on a surface at 4 m, so 0.1 m
     # only rejects the pixels of a block that straddles a depth edge.
     pixel_eps_m: float = 0.10
-    # Smallest segment kept by the fast method (pixels): ~0.01 m^2 of surface at 2.5 m
-    # (a pixel is 4.3 mm there); DBSCAN at min_samples 60 over 10 mm voxels cannot form
-    # clusters much smaller than ~60 cm^2 either.
+    # Smallest segment kept (pixels): ~0.01 m^2 of surface at 2.5 m (a pixel is 4.3 mm
+    # there); DBSCAN at min_samples 60 over 10 mm voxels cannot form clusters much smaller
+    # than ~60 cm^2 either.
     min_pixels: int = 400
+    # Fast method: a smaller segment, of min_far_pixels or more, is kept when its surface
+    # (seen square to the ray: its blocks' pixels x (range / focal)^2) is min_area_m2 or
+    # more: what 400 px are at 2.5 m under the Kinect v1's 582.6 px focal length. Far away a
+    # pixel minimum alone dropped whole objects: 35 of the 58 furniture objects lost on
+    # rendered rooms 910000-980000 lay in no segment (benchmarks/lost.py), most of them
+    # stools and chairs at 3-3.7 m with 400-850 px read, in pieces of 100-350. 200 px is
+    # that area at 3.6 m (Kinect v1), enough points for the classifier (MIN_POINTS 50) and
+    # the features' sampling. Near pieces under min_pixels that lie by a larger one are
+    # dropped by the merge (merge.FRAGMENT_PX). Measured in the README ("Whole objects").
+    min_far_pixels: int = 200
+    min_area_m2: float = 400 * (2.5 / 582.6) ** 2
     # Horizontal-surface links (see _fast; used when the camera height is known): the two
     # blocks' heights may differ by at most flat_dy_m (3 cm: Kinect noise at 4 m is 23 mm
     # along the ray, less vertically at a graze), and the grazing sine is floored at 0.2
@@ -303,11 +314,19 @@ def _fast_blocks(
         n_comp, merged = _join_components(n_comp, ea, ec)
         comp_blocks = merged.astype(np.int32)[comp_blocks]
     comp = comp_blocks[has]
-    # sizes in pixels, relabel by decreasing size, drop small ones (on blocks: cheap)
+    # sizes in pixels, relabel by decreasing size, drop small ones (on blocks: cheap); the
+    # surface each block's pixels stand for, from its mean's range (the camera's height
+    # known, its true range; else the horizontal distance, as the spacing above)
     px = np.rint(frac[has] * b * b).astype(np.int64)
     size = np.bincount(comp, weights=px, minlength=n_comp)
+    r2 = rep[..., 0] ** 2 + rep[..., 2] ** 2
+    if camera_height_m is not None and np.isfinite(camera_height_m):
+        r2 = r2 + dy_cam**2
+    area = np.bincount(comp, weights=px * r2[has].astype(np.float64), minlength=n_comp) / (p.focal_px**2)
     order = np.argsort(-size, kind="stable")
-    keep = order[size[order] >= max(1, p.min_pixels)]
+    far_ok = area >= p.min_area_m2
+    least = max(1, min(p.min_pixels, p.min_far_pixels))
+    keep = order[(size[order] >= max(1, p.min_pixels)) | (far_ok[order] & (size[order] >= least))]
     lut = np.full(n_comp, -1, dtype=np.int32)
     lut[keep] = np.arange(keep.size, dtype=np.int32)
     block_label = np.full((hb, wb), -1, dtype=np.int32)
@@ -334,9 +353,10 @@ def _fast_blocks(
             counts -= np.bincount(gone, minlength=k)[:k]
     # block sizes decided the order and the minimum; renumber by the exact counts if
     # the dropped edge pixels change either (on the blocks: the pixels are painted after)
-    if k and ((counts < max(1, p.min_pixels)).any() or (np.diff(counts) > 0).any()):
+    kept_ok = (counts >= max(1, p.min_pixels)) | (far_ok[keep] & (counts >= least))
+    if k and (not kept_ok.all() or (np.diff(counts) > 0).any()):
         order = np.argsort(-counts, kind="stable")
-        order = order[counts[order] >= max(1, p.min_pixels)]
+        order = order[kept_ok[order]]
         lut = np.full(k + 1, -1, dtype=np.int32)
         lut[order + 1] = np.arange(order.size, dtype=np.int32)
         block_label = lut[block_label + 1]
