@@ -580,7 +580,7 @@ class Pipeline:
             return None, "no_classifier"
         sure = r.prob >= self.prob_threshold
         stairs_p = r.probs.get(SemanticClass.STAIRS, 0.0)
-        if treads.flight and (r.label == SemanticClass.STAIRS or not sure and stairs_p >= TREADS_MIN_STAIRS_P):
+        if treads.flight and (r.label == SemanticClass.STAIRS or (not sure and stairs_p >= TREADS_MIN_STAIRS_P)):
             return SemanticClass.STAIRS, None
         if r.label == SemanticClass.OTHER:  # a model with the other output: never drawn, sure or not
             return None, "other"

@@ -32,7 +32,8 @@ their own;
 
 and drops *floor remnants*: segments whose height (their 90th percentile above the floor)
 is under ``MIN_OBJECT_HEIGHT_M``, what stays of the floor after the ground stage at a
-plane fit's edge, and *fragments*: pieces under ``FRAGMENT_PX`` pixels near a larger one. Stairwells (segments below the floor made of treads) are kept apart.
+plane fit's edge, and *fragments*: pieces under ``FRAGMENT_PX`` pixels near a larger one.
+Stairwells (segments below the floor made of treads) are kept apart.
 Rendered rooms with instance truth (benchmarks/real_frames.py) measure what it does.
 """
 
@@ -449,28 +450,31 @@ def relabel(labels: np.ndarray, new_id: np.ndarray) -> np.ndarray:
     return np.concatenate([new_id, [-1]]).astype(np.int32).take(labels)
 
 
+def _hull_boxes(live: list[SegmentFeatures], hulls: dict[int, np.ndarray]) -> np.ndarray:
+    """(n, 4) float32 top-view boxes (x0, z0, x1, z1) of the pieces' hulls; an empty hull's
+    box is zeros, never read (its piece has no footprint to be near)."""
+    box = np.zeros((len(live), 4), dtype=np.float32)
+    for i, s in enumerate(live):
+        if len(hulls[s.id]):
+            box[i] = (*hulls[s.id].min(axis=0), *hulls[s.id].max(axis=0))
+    return box
+
+
 def _fragments(live: list[SegmentFeatures], hulls: dict[int, np.ndarray]) -> set[int]:
     """The ids of the pieces under FRAGMENT_PX pixels within FRAGMENT_GAP_M of a larger one."""
-    small = [s for s in live if s.n_points < FRAGMENT_PX and len(hulls[s.id])]
+    small = [i for i, s in enumerate(live) if s.n_points < FRAGMENT_PX and len(hulls[s.id])]
     if not small:
         return set()
+    box_gap = _box_gaps(_hull_boxes(live, hulls))  # lower bounds of the footprints' gaps
     out = set()
-    for s in small:
-        poly = None
-        lo, hi = hulls[s.id].min(axis=0), hulls[s.id].max(axis=0)
-        for o in live:
-            h = hulls[o.id]
-            if o.n_points <= s.n_points or not len(h):
-                continue
-            olo, ohi = h.min(axis=0), h.max(axis=0)
-            box_gap = float(np.hypot(max(lo[0] - ohi[0], olo[0] - hi[0], 0.0), max(lo[1] - ohi[1], olo[1] - hi[1], 0.0)))
-            if box_gap > FRAGMENT_GAP_M:  # a lower bound of the footprints' gap
-                continue
-            if poly is None:
-                poly = _Poly.of(hulls[s.id])
-            if _distance(poly, _Poly.of(h)) <= FRAGMENT_GAP_M:
+    for i in small:
+        s = live[i]
+        near = [o for j, o in enumerate(live) if o.n_points > s.n_points and len(hulls[o.id])
+                and box_gap[i, j] <= FRAGMENT_GAP_M]
+        if near:
+            poly = _Poly.of(hulls[s.id])
+            if any(_distance(poly, _Poly.of(hulls[o.id])) <= FRAGMENT_GAP_M for o in near):
                 out.add(s.id)
-                break
     return out
 
 
@@ -506,11 +510,7 @@ def merge_pieces(
     merged = 0
     # each piece, smallest last, joins the larger piece it overlaps most (then the nearest)
     live.sort(key=lambda s: -s.n_points)
-    box = np.zeros((len(live), 4), dtype=np.float32)  # an empty hull's box is never read
-    for i, s in enumerate(live):
-        if len(hulls[s.id]):
-            box[i] = (*hulls[s.id].min(axis=0), *hulls[s.id].max(axis=0))
-    box_gap = _box_gaps(box)
+    box_gap = _box_gaps(_hull_boxes(live, hulls))
     flights: dict[int, bool] = {}
     memo = _Memo()
 

@@ -262,6 +262,9 @@ def _fast_blocks(
     img = np.zeros((2 * hb - 1, 2 * wb - 1), dtype=np.uint8)
     img[0::2, 0::2] = has
     grazing = None
+    # each block's squared range from the camera (the surface its pixels stand for, below):
+    # the horizontal distance, and the height off the camera where that is known
+    range2 = rep[..., 0] ** 2 + rep[..., 2] ** 2
     if camera_height_m is not None and np.isfinite(camera_height_m):
         # On a horizontal surface (a table top, a seat) seen from the camera at height H
         # the ray meets it at an angle whose sine is |H - y| / range, and neighbouring
@@ -271,7 +274,8 @@ def _fast_blocks(
         # blocks are at the same height; the sine is floored at 0.2 (see min_grazing_sine).
         with np.errstate(invalid="ignore", divide="ignore"):
             dy_cam = np.abs(np.float32(camera_height_m) - rep[..., 1])
-            rng = np.sqrt(rep[..., 0] ** 2 + rep[..., 2] ** 2 + dy_cam**2)
+            range2 = range2 + dy_cam**2
+            rng = np.sqrt(range2)
             grazing = spacing / np.maximum(dy_cam / rng, np.float32(p.min_grazing_sine))
     bridges: list[tuple[np.ndarray, np.ndarray]] = []  # (block a, block c) flat indices, linked over a gap
     with np.errstate(invalid="ignore"):
@@ -314,15 +318,11 @@ def _fast_blocks(
         n_comp, merged = _join_components(n_comp, ea, ec)
         comp_blocks = merged.astype(np.int32)[comp_blocks]
     comp = comp_blocks[has]
-    # sizes in pixels, relabel by decreasing size, drop small ones (on blocks: cheap); the
-    # surface each block's pixels stand for, from its mean's range (the camera's height
-    # known, its true range; else the horizontal distance, as the spacing above)
+    # sizes in pixels and in surface (each block's pixels x (range / focal)^2), relabel by
+    # decreasing size, drop small ones (on blocks: cheap)
     px = np.rint(frac[has] * b * b).astype(np.int64)
     size = np.bincount(comp, weights=px, minlength=n_comp)
-    r2 = rep[..., 0] ** 2 + rep[..., 2] ** 2
-    if camera_height_m is not None and np.isfinite(camera_height_m):
-        r2 = r2 + dy_cam**2
-    area = np.bincount(comp, weights=px * r2[has].astype(np.float64), minlength=n_comp) / (p.focal_px**2)
+    area = np.bincount(comp, weights=px * range2[has].astype(np.float64), minlength=n_comp) / (p.focal_px**2)
     order = np.argsort(-size, kind="stable")
     far_ok = area >= p.min_area_m2
     least = max(1, min(p.min_pixels, p.min_far_pixels))
