@@ -503,20 +503,22 @@ class Pipeline:
             r = lab.prediction
             if r is None or r.label != SemanticClass.STAIRS or lab.label in stairs or s.id in skip:
                 continue
-            # the pieces it could continue into, before its level pixels are looked at (~4 ms)
-            near = [j for j, n in enumerate(segments) if j != k and n.id not in skip
-                    and (out[j].label is None and out[j].reason in ("below_threshold", "stairs_without_treads")
-                         or out[j].label == SemanticClass.STAIRS_UP) and footprints_within(s, n)]
-            if not near:
-                continue
             treads, relevel = seen[k]
             # the level pixels (a pass over the segment's box: ~10-20 ms for a wall-sized one)
             # only where the network is sure of stairs, as for _level_treads above, or beside
             # a flight already drawn (its first treads seen, the network sure of them): on the
             # real Kinect frame the wall and curtain behind the chair (stairs at p = 0.79, no
             # flight on the frame) cost 55 ms a frame in three such passes and made no flight
-            flight = {j for j in near if out[j].label == SemanticClass.STAIRS_UP}
             sure = r.prob >= self.prob_threshold
+            if not _upper_run(treads) and (relevel or not (sure or any(o.label == SemanticClass.STAIRS_UP for o in out))):
+                continue  # no run of its own, and no level pixels to read: the pieces beside it are not asked
+            # the pieces it could continue into, before its level pixels are looked at (~4 ms)
+            near = [j for j, n in enumerate(segments) if j != k and n.id not in skip
+                    and (out[j].label is None and out[j].reason in ("below_threshold", "stairs_without_treads")
+                         or out[j].label == SemanticClass.STAIRS_UP) and footprints_within(s, n)]
+            if not near:
+                continue
+            flight = {j for j in near if out[j].label == SemanticClass.STAIRS_UP}
             if not _upper_run(treads) and not relevel and (sure or flight):
                 treads = _level_treads(*grid, s.id)
             if not _upper_run(treads):
