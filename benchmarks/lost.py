@@ -159,13 +159,7 @@ def table(summary: list[dict], markdown: bool) -> str:
     head = ["outcome", "cause", "stage", "objects", "examples"]
     body = [[s["outcome"], s["cause"], s["stage"] or "-", str(s["objects"]), ", ".join(s["examples"])]
             for s in summary]
-    if markdown:
-        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines += ["| " + " | ".join(r) + " |" for r in body]
-    else:
-        w = [max(len(x) for x in col) for col in zip(head, *body, strict=True)]
-        lines = ["  ".join(x.ljust(n) for x, n in zip(r, w, strict=True)).rstrip() for r in (head, *body)]
-    return "\n".join(lines) + "\n"
+    return "\n".join(rf.grid(head, body, markdown)) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:

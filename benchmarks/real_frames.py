@@ -317,6 +317,15 @@ def _f(v, digits=0) -> str:
     return f"{v:.{digits}f}"
 
 
+def grid(head: list[str], body: list[list[str]], markdown: bool) -> list[str]:
+    """The lines of one table: markdown, or plain columns padded to their widest cell (the
+    scoring scripts beside this one print theirs the same way)."""
+    if markdown:
+        return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in body]
+    w = [max(len(str(x)) for x in col) for col in zip(head, *body, strict=True)]
+    return ["  ".join(str(x).ljust(n) for x, n in zip(r, w, strict=True)).rstrip() for r in (head, *body)]
+
+
 def table(title: str, summary: dict, markdown: bool) -> str:
     cols = ["", "furniture", "found %", "right %", "wrong %", "unlab. %", "extra pieces", "other",
             "label on other %", "stairs segs"]
@@ -336,14 +345,7 @@ def table(title: str, summary: dict, markdown: bool) -> str:
                      _f(b["unlabelled_pct"]), _f(b["extra_pieces"], 2), "", _f(b["false_label_on_other_pct"]), ""])
     lines = [f"### {title}" if markdown else title, ""]
     for head, body in ((["frame"] + cols[1:], rows), (["class", "objects"] + cols[2:], crow)):
-        if markdown:
-            lines.append("| " + " | ".join(head) + " |")
-            lines.append("|" + "---|" * len(head))
-            lines += ["| " + " | ".join(r) + " |" for r in body]
-        else:
-            w = [max(len(str(x)) for x in col) for col in zip(head, *body, strict=True)]
-            lines.append("  ".join(str(x).ljust(n) for x, n in zip(head, w, strict=True)))
-            lines += ["  ".join(str(x).ljust(n) for x, n in zip(r, w, strict=True)) for r in body]
+        lines += grid(head, body, markdown)
         lines.append("")
     worst_f = sorted(((b["right_pct"] if b["right_pct"] is not None else 101, n)
                       for n, b in summary["per_frame"].items() if b["scored"]))[:3]

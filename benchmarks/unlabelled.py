@@ -97,13 +97,7 @@ def table(summary: list[dict], markdown: bool) -> str:
     body = [[s["class"], s["outcome"], str(s["objects"]), f"{s['purity']:.2f} ({s['purity_least']:.2f})",
              f"{s['cover']:.2f} ({s['cover_least']:.2f})", f"{s['pixels']:.0f} ({s['pixels_least']})",
              f"{s['range_m']:.2f}"] for s in summary]
-    if markdown:
-        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines += ["| " + " | ".join(r) + " |" for r in body]
-    else:
-        w = [max(len(x) for x in col) for col in zip(head, *body, strict=True)]
-        lines = ["  ".join(x.ljust(n) for x, n in zip(r, w, strict=True)) for r in (head, *body)]
-    return "\n".join(lines) + "\n"
+    return "\n".join(rf.grid(head, body, markdown)) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:

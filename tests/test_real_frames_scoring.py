@@ -89,3 +89,11 @@ def test_a_rendered_frame_without_one_reading_is_left_out_with_a_line(capsys):
     names = [room[0] for room in rf.rendered_rooms(4, 1_320_036)]
     assert len(names) == 3 and name not in names
     assert f"{name}: left out, the frame has no reading" in capsys.readouterr().err
+
+
+def test_grid_prints_markdown_rows_or_columns_padded_to_their_widest_cell():
+    head, body = ["set", "found %"], [["real", "86"], ["rendered 910000", "98"]]
+    assert rf.grid(head, body, markdown=True) == ["| set | found % |", "|---|---|", "| real | 86 |",
+                                                  "| rendered 910000 | 98 |"]
+    plain = rf.grid(head, body, markdown=False)
+    assert plain == ["set              found %", "real             86", "rendered 910000  98"]
