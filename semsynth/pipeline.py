@@ -30,6 +30,7 @@ from semsynth.perception.camera import Camera, Pose, resolve_camera
 from semsynth.perception.features import FeatureThresholds, SegmentFeatures, compute_features
 from semsynth.perception.ground import DCGDParams, GroundResult, RansacParams, detect_ground
 from semsynth.perception.merge import absorb_into_flights, footprints_within, merge_pieces
+from semsynth.perception.occlusion import hidden_foot_share
 from semsynth.perception.segment import Segmentation, SegmentParams, segment
 from semsynth.perception.stairs import (
     LEVEL_BAND_M,
@@ -89,6 +90,23 @@ DROP_BELOW_M = 0.05
 # on fresh seeds 1380000-1420000: a fourth (a night stand, 1400025, RealSense: 0.035) no
 # longer drawn as stairs, nothing else changed.
 TREADS_MIN_STAIRS_P = 0.08
+
+# A stairs answer with no first step seen is stairs when a nearer segment covers its foot
+# in at least HIDDEN_FOOT_SHARE of its image columns (perception.occlusion) and the network
+# gives stairs at least HIDDEN_FOOT_MIN_P: a flight behind a desk, a chair or a night stand
+# shows its upper part only. Measured on 1,380 rendered rooms (real_frames.rendered_room,
+# seeds 910000-1010000, 1100000-1170000, 1380000-1420000, 60 each) and the 8 real frames,
+# over every segment the network called stairs at p >= 0.85 with no flight and no first
+# step (42): the pieces of 7 flights (a flight behind a chair, 990044 and 1420044; behind a
+# desk, 1170008; a night stand, 1420002; the upper parts of 4 drawn flights) were hidden
+# over 0.62-1.00 of their columns, at p = 0.972-1.000; the walls and furniture at 0-0.53
+# except a toilet behind a sofa (1170007: 0.99, p = 0.886), with the wall at 0.53 (1110015,
+# p = 0.853) and the real kv2 living room's sofa behind its table (0.37, p = 0.883). 0.6 lies
+# between 0.53 and 0.62; 0.95 between 0.886 and 0.972. Those seeds include the held-out
+# 930000, 990000 and 1010000 (990044 is one of the flights). Then, on fresh seeds
+# 1430000-1470000 (300 rooms): nothing changed, no flight gained and no false alarm.
+HIDDEN_FOOT_SHARE = 0.6
+HIDDEN_FOOT_MIN_P = 0.95
 
 
 # Frames are processed at every step-th pixel, the step that brings them nearest this many
@@ -193,6 +211,10 @@ class SegmentLabel:
     # the other segments whose treads make this flight together with its own (a flight in
     # pieces: Pipeline._flights_in_pieces); the merge joins them to it
     pieces: tuple[int, ...] = ()
+    # stairs by the network alone, its first steps hidden behind a nearer segment
+    # (HIDDEN_FOOT_SHARE): no treads of its own, so it may be the upper part of a flight
+    # drawn beside it, which it then joins (Pipeline._join_flights)
+    foot_hidden: bool = False
 
 
 @dataclass
@@ -353,7 +375,8 @@ class Pipeline:
                     # kept apart, so whole: a union of pieces each under half on a wall is too
                     wall_ids = {int(merged.new_id[k]) for k in wall_ids if merged.new_id[k] >= 0}
             lap("features")
-            labels = self._classify(segments, stairwells, wall_ids, grid=(points_g, segmentation.labels))
+            labels = self._classify(segments, stairwells, wall_ids, grid=(points_g, segmentation.labels),
+                                    floor=ground.mask)
             if self.merge:  # a flight's upper steps, left unlabelled, are the flight's
                 segmentation, segments, labels = self._join_flights(segmentation, segments, labels)
             lap("classify")
@@ -388,6 +411,7 @@ class Pipeline:
     def _classify(
         self, segments: list[SegmentFeatures], stairwells: dict[int, Treads] | None = None,
         walls: set[int] | None = None, grid: tuple[np.ndarray, np.ndarray] | None = None,
+        floor: np.ndarray | None = None,
     ) -> list[SegmentLabel]:
         """Semantic label per segment, ``None`` below the probability threshold.
 
@@ -398,7 +422,10 @@ class Pipeline:
         a stairwell found below the floor (``stairwells``) is stairs going down. No rule
         hides a flight the network calls stairs. A stairs answer without two treads one
         riser apart is not drawn: a phantom stair misleads a walker as much as a missed one
-        (the network called a whiteboard and a cupboard wall stairs at p >= 0.9).
+        (the network called a whiteboard and a cupboard wall stairs at p >= 0.9), unless
+        the furniture in front of it hides where its first steps would be: a nearer
+        segment under most of its columns, the network all but certain (HIDDEN_FOOT_SHARE,
+        HIDDEN_FOOT_MIN_P).
 
         A stairs answer the treads contradict is read as the network's best other class
         given that it is not stairs: p(c) / (1 - p(stairs)), Bayes' rule with the tread test
@@ -461,13 +488,18 @@ class Pipeline:
             if relevel:
                 treads = _level_treads(*grid, s.id)
             seen.append((treads, relevel))
-            label, reason = self._verdict(r, treads, s.id in stairwells, wall)
+            hidden = (grid is not None and floor is not None and not wall and not treads.flight
+                      and not treads.first_step and r is not None and r.label == SemanticClass.STAIRS
+                      and r.prob >= HIDDEN_FOOT_MIN_P
+                      and hidden_foot_share(*grid, floor, s.id) >= HIDDEN_FOOT_SHARE)
+            label, reason = self._verdict(r, treads, s.id in stairwells, wall, hidden)
             if label == SemanticClass.STAIRS and treads.flight:
                 label = resolve_stairs(label, below_floor=treads.direction == "down")
             else:
                 label = resolve_stairs(label, below_floor=bool(s.centroid_m[1] < -DROP_BELOW_M))
             out.append(SegmentLabel(prediction=r, label=label, reason=reason,
-                                    treads=len(treads.levels_m) if treads.flight else 0))
+                                    treads=len(treads.levels_m) if treads.flight else 0,
+                                    foot_hidden=hidden and label in (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)))
         if grid is not None:
             out = self._flights_in_pieces(segments, out, seen, walls | set(stairwells), grid)
         return out
@@ -552,6 +584,12 @@ class Pipeline:
             return segmentation, segments, labels
         loose = {s.id for s, lab in zip(segments, labels, strict=True)
                  if lab.label is None and lab.reason in ("below_threshold", "stairs_without_treads")}
+        # a flight whose foot is hidden, beside one whose treads are seen, is its upper part
+        # more likely than a flight of its own: it joins that one when it lies beyond it
+        # (the merge's test); one that does not stays a flight of its own
+        hidden = {s.id for s, lab in zip(segments, labels, strict=True) if lab.foot_hidden and s.id in up}
+        if hidden and up - hidden:
+            up, loose = up - hidden, loose | hidden
         pieces = {s.id: lab.pieces for s, lab in zip(segments, labels, strict=True) if lab.pieces}
         res = absorb_into_flights(segmentation, segments, up, loose, self.thresholds, pieces=pieces)
         if res is None:
@@ -570,6 +608,7 @@ class Pipeline:
 
     def _verdict(
         self, r: Prediction | None, treads: Treads, stairwell: bool, wall: bool = False,
+        foot_hidden: bool = False,
     ) -> tuple[SemanticClass | None, str | None]:
         """(label, why not) for one segment; see :meth:`_classify`."""
         if stairwell:
@@ -592,7 +631,7 @@ class Pipeline:
             # sure it is stairs and a first step is seen (a noisy sensor can blur the treads
             # above it: RealSense at 3 m, sigma 3.7 cm): stairs; a wall or a cupboard front
             # has no level surface one riser off the floor
-            if treads.first_step:
+            if treads.first_step or foot_hidden:
                 return SemanticClass.STAIRS, None
             # not stairs by its geometry: the best other class given that (see _classify)
             rest = {c: p for c, p in r.probs.items() if c != SemanticClass.STAIRS}

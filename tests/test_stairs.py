@@ -368,3 +368,66 @@ def test_treads_alone_do_not_make_stairs_where_the_network_all_but_rules_them_ou
     assert stairs_labels() == []
     monkeypatch.setattr(pipeline_mod, "TREADS_MIN_STAIRS_P", 0.0)
     assert stairs_labels() != []  # the frame holds such a "flight", or the test would prove nothing
+
+
+def _stairs_on_flight(cam, frame, **kw) -> tuple[list[dict], list[dict]]:
+    """(the segments mostly on the frame's flight, those of them labelled stairs_up)."""
+    res = Pipeline(camera=cam, **kw).run(frame.depth)
+    k = next(o.index for o in frame.objects if o.kind == "stairs_up")
+    on = [s for s in res.scene["segments"]
+          if (frame.instance[res.segmentation.labels == s["id"]] == k).mean() > 0.5]
+    return on, [s for s in on if s["label"] == "stairs_up"]
+
+
+@pytest.mark.parametrize("room", [(44, 1_420_000), (8, 1_170_000), (2, 1_420_000)])
+def test_a_flight_behind_furniture_is_drawn_by_its_hidden_foot(room, monkeypatch):
+    """Rendered rooms 1420044 (Kinect v1, a flight behind a chair), 1170008 (Kinect v1,
+    behind a desk) and 1420002 (RealSense, behind a night stand): the network is sure of
+    stairs (p >= 0.9997) but the furniture in front hides the first steps, so no flight
+    and no first step is seen; the chair, desk or night stand lies under 0.83-1.00 of the
+    flight's image columns (perception.occlusion). Without HIDDEN_FOOT_SHARE the flight
+    goes undrawn (stairs_without_treads)."""
+    from conftest import benchmark_module
+
+    import semsynth.pipeline as pipeline_mod
+
+    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(*room)
+    _, up = _stairs_on_flight(cam, frame)
+    assert len(up) == 1 and up[0]["treads"] == 0 and up[0]["prob"] >= 0.95
+    monkeypatch.setattr(pipeline_mod, "HIDDEN_FOOT_SHARE", 1.01)
+    on, up = _stairs_on_flight(cam, frame)
+    assert up == [] and "stairs_without_treads" in {s["label_reason"] for s in on}
+
+
+def test_a_hidden_foot_alone_is_no_flight_where_the_network_is_less_sure(monkeypatch):
+    """Rendered room 1170007 (RealSense, no stairs): a toilet seen behind a sofa, its foot
+    hidden over 0.99 of its columns, which the network calls stairs at p = 0.886. Under
+    HIDDEN_FOOT_MIN_P it is no flight; at the threshold (0.85) it would be one."""
+    from conftest import benchmark_module
+
+    import semsynth.pipeline as pipeline_mod
+
+    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(7, 1_170_000)
+    assert not any(str(o.kind).startswith("stairs") for o in frame.objects)
+
+    def stairs() -> list[str]:
+        res = Pipeline(camera=cam).run(frame.depth)
+        return [s["label"] for s in res.scene["segments"] if s["label"] and s["label"].startswith("stairs")]
+
+    assert stairs() == []
+    monkeypatch.setattr(pipeline_mod, "HIDDEN_FOOT_MIN_P", 0.85)
+    assert stairs() == ["stairs_up"]
+
+
+def test_a_hidden_foot_piece_beside_a_flight_joins_it():
+    """Rendered room 1120020 (RealSense): a flight drawn by its first step, and above it, cut
+    off by its own lower steps, a piece the network calls stairs at p = 0.97 whose foot they
+    hide. The piece is that flight's upper part (Pipeline._join_flights): one segment on
+    the flight, labelled stairs_up; without the merge the two are stairs_up apart."""
+    from conftest import benchmark_module
+
+    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(20, 1_120_000)
+    on, up = _stairs_on_flight(cam, frame)
+    assert len(on) == 1 and len(up) == 1
+    _, up = _stairs_on_flight(cam, frame, merge=False)
+    assert len(up) >= 2
