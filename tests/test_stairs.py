@@ -348,26 +348,33 @@ def test_an_unsure_stairs_answer_is_not_looked_at_among_its_level_pixels(real_de
     assert calls == [] and not any(lab.label is not None and "stairs" in lab.label.value for lab in res.labels)
 
 
+def _room_without_stairs(i: int, seed0: int):
+    """(camera, frame) of a rendered room that holds no stairs (asserted)."""
+    from conftest import benchmark_module
+
+    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(i, seed0)
+    assert not any(str(o.kind).startswith("stairs") for o in frame.objects)
+    return cam, frame
+
+
+def _stairs_labels(cam, frame) -> list[str]:
+    res = Pipeline(camera=cam).run(frame.depth)
+    return [s["label"] for s in res.scene["segments"] if s["label"] and s["label"].startswith("stairs")]
+
+
 @pytest.mark.parametrize("room", [(39, 1_170_000), (11, 1_190_000), (25, 1_400_000)])
 def test_treads_alone_do_not_make_stairs_where_the_network_all_but_rules_them_out(room, monkeypatch):
     """Rendered rooms 1170039 (a bench: its seat over its panel ends), 1190011 (a chair) and
     1400025 (a night stand, RealSense): find_treads makes a flight of two "treads", the
     network is unsure of its best class and gives stairs p <= 0.04. Without
     TREADS_MIN_STAIRS_P each frame, which has no stairs, shows a stairs label."""
-    from conftest import benchmark_module
 
     import semsynth.pipeline as pipeline_mod
 
-    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(*room)
-    assert not any(str(o.kind).startswith("stairs") for o in frame.objects)
-
-    def stairs_labels() -> list[str]:
-        res = Pipeline(camera=cam).run(frame.depth)
-        return [s["label"] for s in res.scene["segments"] if s["label"] and s["label"].startswith("stairs")]
-
-    assert stairs_labels() == []
+    cam, frame = _room_without_stairs(*room)
+    assert _stairs_labels(cam, frame) == []
     monkeypatch.setattr(pipeline_mod, "TREADS_MIN_STAIRS_P", 0.0)
-    assert stairs_labels() != []  # the frame holds such a "flight", or the test would prove nothing
+    assert _stairs_labels(cam, frame) != []  # the frame holds such a "flight", or the test would prove nothing
 
 
 def _stairs_on_flight(cam, frame, **kw) -> tuple[list[dict], list[dict]]:
@@ -403,20 +410,13 @@ def test_a_hidden_foot_alone_is_no_flight_where_the_network_is_less_sure(monkeyp
     """Rendered room 1170007 (RealSense, no stairs): a toilet seen behind a sofa, its foot
     hidden over 0.99 of its columns, which the network calls stairs at p = 0.886. Under
     HIDDEN_FOOT_MIN_P it is no flight; at the threshold (0.85) it would be one."""
-    from conftest import benchmark_module
 
     import semsynth.pipeline as pipeline_mod
 
-    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(7, 1_170_000)
-    assert not any(str(o.kind).startswith("stairs") for o in frame.objects)
-
-    def stairs() -> list[str]:
-        res = Pipeline(camera=cam).run(frame.depth)
-        return [s["label"] for s in res.scene["segments"] if s["label"] and s["label"].startswith("stairs")]
-
-    assert stairs() == []
+    cam, frame = _room_without_stairs(7, 1_170_000)
+    assert _stairs_labels(cam, frame) == []
     monkeypatch.setattr(pipeline_mod, "HIDDEN_FOOT_MIN_P", 0.85)
-    assert stairs() == ["stairs_up"]
+    assert _stairs_labels(cam, frame) == ["stairs_up"]
 
 
 def test_a_hidden_foot_piece_beside_a_flight_joins_it():
