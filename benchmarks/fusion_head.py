@@ -190,9 +190,12 @@ def collect(source: str, split: str, n_rooms: int, seed: int, clf, cache: str | 
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def join(a: dict, b: dict | None) -> dict:
-    """Two collected sets as one (room indices of ``b`` shifted past ``a``'s)."""
-    if b is None or not len(b["truth"]):
+def join(a: dict | None, b: dict | None) -> dict:
+    """Two collected sets as one (room indices of ``b`` shifted past ``a``'s); either may be
+    None (none of that source asked for: ``--train 0`` collects the scenes alone)."""
+    if a is None or b is None:
+        return a if b is None else b
+    if not len(b["truth"]):
         return a
     b = dict(b)
     b["room"] = b["room"] + int(a["room"].max()) + 1 if len(a["room"]) else b["room"]
@@ -446,6 +449,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write", action="store_true", help=f"write the fitted head to {OUT.relative_to(OUT.parents[3])}")
     ap.add_argument("--json", type=Path, help="write the report here")
     args = ap.parse_args(argv)
+    if not args.collect_only and (not (args.train or args.scenes_train) or not (args.val or args.scenes_val)):
+        ap.error("the head needs training and validation segments: --train or --scenes-train, and --val or --scenes-val")
     from semsynth.learning.classify import load_default
 
     clf = load_default()
@@ -453,10 +458,12 @@ def main(argv: list[str] | None = None) -> int:
     t = time.perf_counter()
     scenes = {sp: collect("scenes", sp, n, args.seed, clf, args.cache) if n else None
               for sp, n in (("train", args.scenes_train), ("val", args.scenes_val))}
-    train = join(collect("rooms", "train", args.train, args.seed, clf, args.cache), scenes["train"])
-    val = join(collect("rooms", "val", args.val, args.seed, clf, args.cache), scenes["val"])
+    rooms = {sp: collect("rooms", sp, n, args.seed, clf, args.cache) if n else None
+             for sp, n in (("train", args.train), ("val", args.val))}
+    train, val = join(rooms["train"], scenes["train"]), join(rooms["val"], scenes["val"])
     test = collect("rooms", "test", args.test, args.seed, clf, args.cache) if args.test else None
-    print(f"segments: train {len(train['truth'])}, val {len(val['truth'])} ({time.perf_counter() - t:.0f} s)")
+    n_segs = {k: 0 if d is None else len(d["truth"]) for k, d in (("train", train), ("val", val))}
+    print(f"segments: train {n_segs['train']}, val {n_segs['val']} ({time.perf_counter() - t:.0f} s)")
     if args.collect_only:
         return 0
     report = fit_and_report(train, val, test, args.write)

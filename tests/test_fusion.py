@@ -185,3 +185,15 @@ def test_the_pipeline_with_the_fusion_head_on_the_real_chair_frame(real_depth_pa
     assert asked and all(set(p.probs) == set(OUTPUT_SEMANTIC) for p in asked)
     reasons = {s["label_reason"] for s in res.scene["segments"]} - {None}
     assert reasons <= {"below_threshold", "other", "wall", "stairs_without_treads"}
+
+
+def test_fitting_the_head_without_training_or_validation_rooms_is_refused_at_the_door(capsys):
+    """benchmarks/fusion_head.py: --train 0 and --scenes-train 0 leave nothing to fit on; the
+    parser says so (exit 2) before any room is rendered."""
+    from conftest import benchmark_module
+
+    fusion_head = benchmark_module("fusion_head")
+    for argv in (["--train", "0", "--scenes-train", "0"], ["--val", "0", "--scenes-val", "0"]):
+        with pytest.raises(SystemExit) as exc:
+            fusion_head.main(argv)
+        assert exc.value.code == 2 and "needs training and validation segments" in capsys.readouterr().err
