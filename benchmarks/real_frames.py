@@ -317,6 +317,28 @@ def _f(v, digits=0) -> str:
     return f"{v:.{digits}f}"
 
 
+def diagnosis_args(doc: str, argv: list[str] | None) -> argparse.Namespace:
+    """The command line of the per-room diagnoses (lost.py, unlabelled.py, missed_flights.py):
+    ``--rooms``, ``--seed`` (default 940000, a design set), ``--markdown``, ``--json``; one
+    torch thread, as the benchmarks run."""
+    import torch
+
+    torch.set_num_threads(1)
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--rooms", type=int, default=60)
+    ap.add_argument("--seed", type=int, default=940_000, help="first room's seed (940000: a design set)")
+    ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--json", type=Path)
+    return ap.parse_args(argv)
+
+
+def write_json(path: Path | None, report: dict) -> None:
+    """``report`` as indented JSON at ``path`` (its folder made), nothing when None."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(report, indent=1))
+
+
 def grid(head: list[str], body: list[list[str]], markdown: bool) -> list[str]:
     """The lines of one table: markdown, or plain columns padded to their widest cell (the
     scoring scripts beside this one print theirs the same way)."""

@@ -20,14 +20,11 @@ last.
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import statistics
 import sys
 from collections import defaultdict
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -101,23 +98,13 @@ def table(summary: list[dict], markdown: bool) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import torch
-
-    torch.set_num_threads(1)
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--rooms", type=int, default=60)
-    ap.add_argument("--seed", type=int, default=940_000, help="first room's seed (940000: a design set)")
-    ap.add_argument("--markdown", action="store_true")
-    ap.add_argument("--json", type=Path)
-    args = ap.parse_args(argv)
+    args = rf.diagnosis_args(__doc__, argv)
     rows = describe_rooms(args.rooms, args.seed)
     summary = summarise(rows)
     print(f"largest segment of each found furniture object, {args.rooms} rooms from seed {args.seed}: "
           "median (least)")
     print(table(summary, args.markdown))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"summary": summary, "objects": [asdict(r) for r in rows]}, indent=1))
+    rf.write_json(args.json, {"summary": summary, "objects": [asdict(r) for r in rows]})
     return 0
 
 
