@@ -95,7 +95,7 @@ TREADS_MIN_STAIRS_P = 0.08
 # in at least HIDDEN_FOOT_SHARE of its image columns (perception.occlusion) and the network
 # gives stairs at least HIDDEN_FOOT_MIN_P: a flight behind a desk, a chair or a night stand
 # shows its upper part only. Measured on 1,380 rendered rooms (real_frames.rendered_room,
-# seeds 910000-1010000, 1100000-1170000, 1380000-1420000, 60 each) and the 8 real frames,
+# seeds 910000-990000, 1010000, 1100000-1170000, 1380000-1420000, 60 each) and the 8 real frames,
 # over every segment the network called stairs at p >= 0.85 with no flight and no first
 # step (42): the pieces of 7 flights (a flight behind a chair, 990044 and 1420044; behind a
 # desk, 1170008; a night stand, 1420002; the upper parts of 4 drawn flights) were hidden

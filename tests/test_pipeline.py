@@ -282,6 +282,8 @@ def test_stairs_without_treads_fall_back_to_the_best_other_class():
     # the rest split: nothing is sure once stairs is ruled out
     split = _prediction({"stairs": 0.9, "sit": 0.05, "put_on": 0.05, "put_in": 0.0, "bathtub": 0.0, "toilet": 0.0})
     assert pipe._verdict(split, no_step, stairwell=False) == (None, "stairs_without_treads")
+    # ... unless a nearer segment hides where its first steps would be (HIDDEN_FOOT_SHARE)
+    assert pipe._verdict(split, no_step, stairwell=False, foot_hidden=True) == ("stairs", None)
     # on a wall the fallback does not apply (the wall rule comes first)
     assert pipe._verdict(sofa, no_step, stairwell=False, wall=True) == (None, "wall")
     # an unsure stairs answer stays below the threshold
