@@ -502,7 +502,7 @@ class Pipeline:
                                     foot_hidden=hidden and label in (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)))
         if grid is not None:
             out = self._flights_in_pieces(segments, out, seen, walls | set(stairwells), grid)
-        return out
+        return _no_furniture_by_flights(segments, out)
 
     def _flights_in_pieces(
         self, segments: list[SegmentFeatures], labels: list[SegmentLabel], seen: list[tuple[Treads, bool]],
@@ -916,6 +916,30 @@ def _depth_scale_hint(depth_m: np.ndarray, depth_scale: float, z_min_m: float, z
         return None
     return (f"the median reading is {median:.2f} m, outside the {z_min_m:g}-{z_max_m:g} m range: is the depth "
             f"scale right ({depth_scale:g} PNG units a metre; --depth-scale 1000 for millimetres, 5000 for TUM)?")
+
+
+def _no_furniture_by_flights(segments: list[SegmentFeatures], labels: list[SegmentLabel]) -> list[SegmentLabel]:
+    """A stairs answer drawn as the best other class given "not stairs" (no tread of its
+    own seen, Pipeline._verdict) is left unlabelled where a flight is drawn beside it
+    (footprints within merge.FLIGHT_GAP_M): the flight contradicts the premise, and a
+    furniture label on a flight's side is the wrong label a walker can least afford.
+    No value tuned: on the 28 rendered sets of the README's table (1,680 rooms) the one
+    such segment beside a flight was that flight's side (1460038, RealSense: stairs at
+    p = 0.955, drawn put_on beside the flight's first steps); elsewhere the fallback stands
+    (the real kv2 living room's sofa, sit)."""
+    flights = [s for s, lab in zip(segments, labels, strict=True)
+               if lab.label in (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)]
+    if not flights:
+        return labels
+    out = list(labels)
+    for k, (s, lab) in enumerate(zip(segments, labels, strict=True)):
+        r = lab.prediction
+        if (r is None or r.label != SemanticClass.STAIRS or lab.label is None
+                or lab.label in (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)):
+            continue
+        if any(footprints_within(f, s) for f in flights):
+            out[k] = dataclasses.replace(lab, label=None, reason="stairs_without_treads")
+    return out
 
 
 def _upper_run(treads: Treads) -> bool:

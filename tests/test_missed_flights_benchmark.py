@@ -35,14 +35,16 @@ def _room(i, seed0):
     return rows
 
 
-def test_a_flight_whose_largest_piece_is_labelled_furniture_is_wrong_with_its_pieces_listed():
-    """Rendered room 1460038 (RealSense): the flight's first steps are drawn stairs_up, its
-    larger side piece, stairs at p = 0.955 with no tread seen and its foot in view, is drawn
-    put_on (the best other class given no treads)."""
+def test_a_flight_drawn_on_its_first_steps_beside_a_larger_side_piece_is_listed_with_its_pieces():
+    """Rendered room 1460038 (RealSense): the flight's first steps are drawn stairs_up; its
+    larger side piece, stairs at p = 0.955 with no tread seen and its foot in view, is left
+    unlabelled beside them (pipeline._no_furniture_by_flights), so the scoring, which takes
+    the largest piece, misses the flight."""
     (row,) = _room(38, 1_460_000)
-    assert row.cause == "wrong" and len(row.pieces) >= 2
+    assert row.cause == "drawn on a smaller piece" and len(row.pieces) >= 2
     top = row.pieces[0]
-    assert top.label == "put_on" and top.raw_label == "stairs" and top.prob >= 0.95 and top.hidden_foot < 0.6
+    assert top.label is None and top.reason == "stairs_without_treads"
+    assert top.raw_label == "stairs" and top.prob >= 0.95 and top.hidden_foot < 0.6
     assert any(p.label == "stairs_up" and p.treads == "flight" for p in row.pieces[1:])
 
 

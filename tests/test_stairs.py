@@ -431,3 +431,23 @@ def test_a_hidden_foot_piece_beside_a_flight_joins_it():
     assert len(on) == 1 and len(up) == 1
     _, up = _stairs_on_flight(cam, frame, merge=False)
     assert len(up) >= 2
+
+
+def test_a_flights_side_piece_gets_no_furniture_label_beside_the_flight(monkeypatch):
+    """Rendered room 1460038 (RealSense): the flight's first steps are drawn stairs_up; its
+    larger side piece, stairs at p = 0.955 with no tread of its own seen, took the best
+    other class given "not stairs" (put_on) beside them. With the flight drawn beside it,
+    the fallback is withheld: the piece is unlabelled (stairs_without_treads); without
+    _no_furniture_by_flights it is put_on."""
+    from conftest import benchmark_module
+
+    import semsynth.pipeline as pipeline_mod
+
+    _, _, cam, frame, _ = benchmark_module("real_frames").rendered_room(38, 1_460_000)
+    on, up = _stairs_on_flight(cam, frame)
+    assert up and not any(s["label"] and not s["label"].startswith("stairs") for s in on)
+    side = max(on, key=lambda s: s["n_points"])
+    assert side["raw_label"] == "stairs" and side["label"] is None and side["label_reason"] == "stairs_without_treads"
+    monkeypatch.setattr(pipeline_mod, "_no_furniture_by_flights", lambda segments, labels: labels)
+    on, _ = _stairs_on_flight(cam, frame)
+    assert "put_on" in {s["label"] for s in on}
