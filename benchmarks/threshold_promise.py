@@ -10,7 +10,7 @@ validation rooms those are most of what goes wrong. This script reads one real_f
 run made at a low threshold (every object's largest segment keeps its label, its network
 class ``raw_label`` and its probability ``prob``) and replays higher thresholds on it: a
 label stays when its probability reaches the threshold, and a stairs label always stays
-(treads, not the threshold, decide stairs: README "Stairs first"). It prints, per
+(treads, not the threshold, decide stairs: docs/REAL_ROOMS.md "Stairs first"). It prints, per
 threshold, the labels drawn on objects, how many are right, how many are furniture labels
 on the wrong furniture, how many lie on ``other`` objects, and the share of the drawn
 labels that are wrong; then the lowest threshold that keeps that share at most

@@ -528,7 +528,7 @@ class Pipeline:
         run beside it at p = 0.78, the flight's largest piece: the level pixels of a piece the
         network is unsure of are read only beside a flight already drawn); then one tread on design
         seed 970002 (RealSense, dark treads: 0.44 m in the stairs piece, p = 1.00, the first,
-        0.26 m, in a piece beside it). Measured in the README ("A flight in pieces")."""
+        0.26 m, in a piece beside it). Measured in docs/REAL_ROOMS.md ("A flight in pieces")."""
         out = list(labels)
         stairs = (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)
         for k, (s, lab) in enumerate(zip(segments, labels, strict=True)):

@@ -66,7 +66,7 @@ class SegmentParams:
     # stools and chairs at 3-3.7 m with 400-850 px read, in pieces of 100-350. 200 px is
     # that area at 3.6 m (Kinect v1), enough points for the classifier (MIN_POINTS 50) and
     # the features' sampling. Near pieces under min_pixels that lie by a larger one are
-    # dropped by the merge (merge.FRAGMENT_PX). Measured in the README ("Whole objects").
+    # dropped by the merge (merge.FRAGMENT_PX). Measured in docs/REAL_ROOMS.md ("Whole objects").
     min_far_pixels: int = 200
     min_area_m2: float = 400 * (2.5 / 582.6) ** 2
     # Horizontal-surface links (see _fast; used when the camera height is known): the two
