@@ -91,6 +91,9 @@ DROP_BELOW_M = 0.05
 # longer drawn as stairs, nothing else changed.
 TREADS_MIN_STAIRS_P = 0.08
 
+# the labels a stair flight is drawn with
+FLIGHT_LABELS = (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)
+
 # A stairs answer with no first step seen is stairs when a nearer segment covers its foot
 # in at least HIDDEN_FOOT_SHARE of its image columns (perception.occlusion) and the network
 # gives stairs at least HIDDEN_FOOT_MIN_P: a flight behind a desk, a chair or a night stand
@@ -499,7 +502,7 @@ class Pipeline:
                 label = resolve_stairs(label, below_floor=bool(s.centroid_m[1] < -DROP_BELOW_M))
             out.append(SegmentLabel(prediction=r, label=label, reason=reason,
                                     treads=len(treads.levels_m) if treads.flight else 0,
-                                    foot_hidden=hidden and label in (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)))
+                                    foot_hidden=hidden and label in FLIGHT_LABELS))
         if grid is not None:
             out = self._flights_in_pieces(segments, out, seen, walls | set(stairwells), grid)
         return _no_furniture_by_flights(segments, out)
@@ -530,10 +533,9 @@ class Pipeline:
         seed 970002 (RealSense, dark treads: 0.44 m in the stairs piece, p = 1.00, the first,
         0.26 m, in a piece beside it). Measured in docs/REAL_ROOMS.md ("A flight in pieces")."""
         out = list(labels)
-        stairs = (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)
         for k, (s, lab) in enumerate(zip(segments, labels, strict=True)):
             r = lab.prediction
-            if r is None or r.label != SemanticClass.STAIRS or lab.label in stairs or s.id in skip:
+            if r is None or r.label != SemanticClass.STAIRS or lab.label in FLIGHT_LABELS or s.id in skip:
                 continue
             treads, relevel = seen[k]
             # the level pixels (a pass over the segment's box: ~10-20 ms for a wall-sized one)
@@ -928,14 +930,14 @@ def _no_furniture_by_flights(segments: list[SegmentFeatures], labels: list[Segme
     p = 0.955, drawn put_on beside the flight's first steps); elsewhere the fallback stands
     (the real kv2 living room's sofa, sit)."""
     flights = [s for s, lab in zip(segments, labels, strict=True)
-               if lab.label in (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)]
+               if lab.label in FLIGHT_LABELS]
     if not flights:
         return labels
     out = list(labels)
     for k, (s, lab) in enumerate(zip(segments, labels, strict=True)):
         r = lab.prediction
         if (r is None or r.label != SemanticClass.STAIRS or lab.label is None
-                or lab.label in (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)):
+                or lab.label in FLIGHT_LABELS):
             continue
         if any(footprints_within(f, s) for f in flights):
             out[k] = dataclasses.replace(lab, label=None, reason="stairs_without_treads")
