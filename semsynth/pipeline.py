@@ -107,7 +107,9 @@ FLIGHT_LABELS = (SemanticClass.STAIRS_UP, SemanticClass.STAIRS_DOWN)
 # p = 0.853) and the real kv2 living room's sofa behind its table (0.37, p = 0.883). 0.6 lies
 # between 0.53 and 0.62; 0.95 between 0.886 and 0.972. Those seeds include the held-out
 # 930000, 990000 and 1010000 (990044 is one of the flights). Then, on fresh seeds
-# 1430000-1470000 (300 rooms): nothing changed, no flight gained and no false alarm.
+# 1430000-1470000 (300 rooms): nothing changed, no flight gained and no false alarm; on
+# fresh 1480000-1570000 (600 rooms, 600 pit rooms): 3 flights gained (1550050, 1560002,
+# 1570050: p = 0.96-1.00, hidden over 0.98-1.00), no stairs on the 400 frames without them.
 HIDDEN_FOOT_SHARE = 0.6
 HIDDEN_FOOT_MIN_P = 0.95
 
