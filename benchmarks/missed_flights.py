@@ -34,7 +34,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import real_frames as rf  # noqa: E402  (benchmarks/ is the script's own folder on sys.path)
 
-STAIRS = ("stairs_up", "stairs_down")
+STAIRS = rf.STAIRS  # the flight classes, as real_frames scores them
 
 
 @dataclass

@@ -57,8 +57,10 @@ def test_what_lies_farther_or_at_the_same_range_hides_nothing():
     assert hidden_foot_share(points, labels, floor, 0) == 0.0
 
 
-def test_the_image_bottom_edge_is_no_evidence():
+def test_the_image_bottom_edge_is_no_evidence_and_what_lies_above_is_not_looked_at():
     points, labels, floor = _scene()
     labels[10:] = 0  # cut by the bottom edge
+    labels[4:10] = 1  # above it, and nearer: a chair's back in front of a wall's upper part
+    points[4:10, :, 2] = 1.0
     assert hidden_foot_share(points, labels, floor, 0) == 0.0
     assert hidden_foot_share(points, labels, floor, 5) == 0.0  # no such segment
